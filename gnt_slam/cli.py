@@ -1,0 +1,129 @@
+"""`gnt-slam` command line: wiring only. The library functions do the work.
+
+The one error boundary: any :class:`GntSlamError` is printed as one line and exits 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from gnt_slam.errors import GntSlamError
+
+app = typer.Typer(
+    help="Gap Navigation Tree exploration on a GTSAM/open3d pose-graph SLAM.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.command()
+def worlds(
+    render: Annotated[
+        Path | None, typer.Option(help="Write a PNG of every world with its start pose here.")
+    ] = None,
+) -> None:
+    """List the built-in worlds with their size and a one-line description."""
+    from gnt_slam.world.registry import builtin_worlds, render_worlds
+
+    for info in builtin_worlds():
+        typer.echo(f"{info.name:16s} {info.size_text:>14s}  {info.description}")
+    if render is not None:
+        for path in render_worlds(render):
+            typer.echo(f"wrote {path}")
+
+
+@app.command()
+def explore(
+    world: Annotated[str, typer.Option(help="Built-in world name or path to a world YAML.")],
+    strategy: Annotated[str, typer.Option(help="gnt or frontier.")] = "gnt",
+    mapping: Annotated[str, typer.Option(help="slam, odometry or ground-truth.")] = "slam",
+    seed: Annotated[int, typer.Option(help="Seed of every random draw.")] = 0,
+    config: Annotated[Path | None, typer.Option(help="YAML config (partial trees ok).")] = None,
+    out: Annotated[Path, typer.Option(help="Run folder to write.")] = Path("runs/explore"),
+    max_steps: Annotated[int | None, typer.Option(help="Step cap (overrides config).")] = None,
+    gif: Annotated[bool, typer.Option("--gif", help="Also write exploration.gif.")] = False,
+) -> None:
+    """Explore a world with a strategy and a mapper; write a run folder."""
+    from gnt_slam.explore.run import run_explore
+
+    metrics = run_explore(
+        world=world, strategy=strategy, mapping=mapping, seed=seed, config_path=config,
+        out_dir=out, max_steps=max_steps, gif=gif, progress=True,
+    )
+    typer.echo(
+        f"{metrics['terminated']}: coverage {metrics['coverage']:.3f}, "
+        f"path {metrics['path_length_m']:.1f} m, {metrics['steps']} steps -> {out}"
+    )
+
+
+@app.command()
+def benchmark(
+    worlds: Annotated[str, typer.Option(help="Comma list: names, files or generated:N.")],
+    out: Annotated[Path, typer.Option(help="Benchmark folder (resumable).")],
+    strategies: Annotated[str, typer.Option(help="Comma list of strategies.")] = "gnt,frontier",
+    mappings: Annotated[str, typer.Option(help="Comma list of mappings.")] = "slam",
+    seeds: Annotated[str, typer.Option(help="Seeds, e.g. 0-4 or 0,2,5.")] = "0-2",
+    ablations: Annotated[
+        str, typer.Option(help="Comma list: no-map-primitives, round-covariance.")
+    ] = "",
+    config: Annotated[Path | None, typer.Option(help="YAML config for every run.")] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: cores).")] = None,
+    max_steps: Annotated[int | None, typer.Option(help="Step cap per run.")] = None,
+) -> None:
+    """Run every world x strategy x mapping x seed combination; write CSV, summary, figures."""
+    from gnt_slam.eval.benchmark import run_benchmark
+
+    summary_path = run_benchmark(
+        worlds=worlds, strategies=strategies, mappings=mappings, seeds=seeds,
+        ablations=ablations, config_path=config, out_dir=out, workers=workers,
+        max_steps=max_steps, progress=True,
+    )
+    typer.echo(f"summary: {summary_path}")
+
+
+@app.command()
+def slam(
+    log: Annotated[Path, typer.Option(help="CARMEN log (.clf).")],
+    out: Annotated[Path, typer.Option(help="Output folder.")] = Path("runs/slam"),
+    config: Annotated[Path | None, typer.Option(help="YAML config.")] = None,
+    max_scans: Annotated[int | None, typer.Option(help="Process only the first N scans.")] = None,
+) -> None:
+    """SLAM on a real CARMEN laser log; write trajectories, pose graph, maps and figures."""
+    from gnt_slam.eval.log_slam import run_log_slam
+
+    metrics = run_log_slam(log, out, config_path=config, max_scans=max_scans, progress=True)
+    typer.echo(
+        f"{metrics['scans']} scans, {metrics['keyframes']} keyframes, "
+        f"{metrics['loop_closures_accepted']} loop closures, "
+        f"{metrics['wall_time_s']:.1f} s -> {out}"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point with the one error boundary: GntSlamError -> one line, exit 2."""
+    try:
+        app(args=argv, standalone_mode=False)
+    except GntSlamError as err:
+        print(f"gnt-slam: error: {err}", file=sys.stderr)
+        return 2
+    except typer.Abort:
+        return 130
+    except SystemExit as exc:  # click's usage errors / --help
+        return int(exc.code or 0)
+    except Exception as exc:  # click exceptions carry their own exit code
+        import click
+
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            return exc.exit_code
+        raise
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

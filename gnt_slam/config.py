@@ -1,0 +1,190 @@
+"""One typed configuration tree for every subsystem (pydantic), with YAML load/save.
+
+Each component receives only its own section. Defaults and units live here, not in code.
+Unknown keys are errors (a typo in a config file must not be silently ignored).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from gnt_slam.errors import ConfigError
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_assignment=True)
+
+
+# --- simulator (ground truth side) -------------------------------------------------------
+
+
+class LaserConfig(_Section):
+    """A SICK-type planar laser."""
+
+    fov_rad: float = Field(math.pi, gt=0.0, le=2 * math.pi)
+    n_beams: int = Field(181, ge=2)
+    max_range_m: float = Field(8.0, gt=0.0)
+    range_noise_std_m: float = Field(0.02, ge=0.0)
+    dropout_prob: float = Field(0.0, ge=0.0, le=1.0)
+
+
+class RobotConfig(_Section):
+    """Unicycle robot: a disc with speed limits."""
+
+    radius_m: float = Field(0.2, gt=0.0)
+    max_speed_mps: float = Field(0.5, gt=0.0)
+    max_omega_radps: float = Field(1.2, gt=0.0)
+
+
+class OdometryNoiseConfig(_Section):
+    """Four-alpha odometry noise (Thrun et al., Probabilistic Robotics, Table 5.6).
+
+    Standard deviations: rot1/rot2 std = alpha1*|rot| + alpha2*trans,
+    trans std = alpha3*trans + alpha4*(|rot1| + |rot2|).
+    """
+
+    alpha1: float = Field(0.05, ge=0.0)  # rotation noise from rotation [rad/rad]
+    alpha2: float = Field(0.02, ge=0.0)  # rotation noise from translation [rad/m]
+    alpha3: float = Field(0.05, ge=0.0)  # translation noise from translation [m/m]
+    alpha4: float = Field(0.01, ge=0.0)  # translation noise from rotation [m/rad]
+
+
+class SimConfig(_Section):
+    dt_s: float = Field(0.2, gt=0.0)
+    laser: LaserConfig = LaserConfig()
+    robot: RobotConfig = RobotConfig()
+    odometry: OdometryNoiseConfig = OdometryNoiseConfig()
+
+
+# --- robot side ----------------------------------------------------------------------------
+
+
+class SlamConfig(_Section):
+    keyframe_distance_m: float = Field(0.4, gt=0.0)
+    keyframe_rotation_rad: float = Field(0.3, gt=0.0)
+    voxel_size_m: float = Field(0.05, gt=0.0)
+    icp_max_correspondence_m: float = Field(0.5, gt=0.0)
+    icp_max_iterations: int = Field(50, ge=1)
+    icp_min_fitness: float = Field(0.5, ge=0.0, le=1.0)
+    icp_max_rmse_m: float = Field(0.08, gt=0.0)
+    prior_sigma_xy_m: float = Field(0.01, gt=0.0)
+    prior_sigma_theta_rad: float = Field(0.01, gt=0.0)
+    odom_sigma_xy_per_m: float = Field(0.1, gt=0.0)
+    odom_sigma_theta_per_rad: float = Field(0.1, gt=0.0)
+    odom_sigma_floor_xy_m: float = Field(0.02, gt=0.0)
+    odom_sigma_floor_theta_rad: float = Field(0.02, gt=0.0)
+    loop_search_radius_m: float = Field(3.0, gt=0.0)
+    loop_exclude_recent: int = Field(15, ge=1)
+    loop_min_fitness: float = Field(0.7, ge=0.0, le=1.0)
+    loop_max_rmse_m: float = Field(0.06, gt=0.0)
+    loop_min_overlap: float = Field(0.5, ge=0.0, le=1.0)
+    loop_robust_kernel: str = Field("cauchy", pattern="^(huber|cauchy)$")
+    loop_robust_k: float = Field(1.0, gt=0.0)
+
+
+class GapConfig(_Section):
+    """Gap sensor and tracker (paper section IV)."""
+
+    theta_d_rad: float = Field(math.radians(1.0), gt=0.0)  # angular bin width of rho(theta)
+    threshold_T_m: float = Field(0.5, gt=0.0)  # |d rho| per bin above which a gap is declared
+    r_max_m: float = Field(8.0, gt=0.0)  # visibility horizon of the map-based gap sensor
+    min_clearance_m: float = Field(0.5, gt=0.0)  # openings narrower than this are unpassable
+    knn_n: int = Field(30, ge=3)  # n of K(m_k, g_k)
+    knn_radius_m: float = Field(1.0, gt=0.0)  # R of K(m_k, g_k)
+    gamma_major_scale: float = Field(2.0, ge=1.0)  # D: exaggeration of the major axis
+    gamma_floor_m2: float = Field(1e-4, gt=0.0)  # eigenvalue floor so Gamma is never singular
+    measurement_sigma_m: float = Field(0.05, gt=0.0)
+    gate_probability: float = Field(0.95, gt=0.0, lt=1.0)  # NN chi-square gate
+    loose_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # gamma of matrix A
+    confirm_after: int = Field(3, ge=1)  # persistence N
+    disappear_after: int = Field(3, ge=1)  # M missed steps
+
+
+class GntConfig(_Section):
+    map_aware_primitives: bool = True
+    seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)
+
+
+class PlanningConfig(_Section):
+    grid_resolution_m: float = Field(0.1, gt=0.0)
+    inflation_margin_m: float = Field(0.1, ge=0.0)
+    lookahead_m: float = Field(0.5, gt=0.0)
+    goal_tolerance_m: float = Field(0.3, gt=0.0)
+    viewpoint_offset_m: float = Field(0.6, gt=0.0)
+    replan_goal_shift_m: float = Field(0.3, gt=0.0)
+    stuck_time_s: float = Field(10.0, gt=0.0)
+    blacklist_radius_m: float = Field(0.5, gt=0.0)
+
+
+class FrontierConfig(_Section):
+    """explore_lite-style frontier selection."""
+
+    potential_scale: float = Field(1.0, ge=0.0)
+    gain_scale: float = Field(0.0, ge=0.0)
+    min_frontier_size_m: float = Field(0.3, ge=0.0)
+
+
+class ExploreConfig(_Section):
+    max_steps: int = Field(3000, ge=1)
+    strategy: str = Field("gnt", pattern="^(gnt|frontier)$")
+    mapping: str = Field("slam", pattern="^(slam|odometry|ground-truth)$")
+    round_covariance: bool = False  # ablation: Gamma replaced by a fixed round covariance
+    coverage_resolution_m: float = Field(0.05, gt=0.0)
+
+
+class GntSlamConfig(_Section):
+    """Root of the configuration tree."""
+
+    seed: int = 0
+    sim: SimConfig = SimConfig()
+    slam: SlamConfig = SlamConfig()
+    gaps: GapConfig = GapConfig()
+    gnt: GntConfig = GntConfig()
+    planning: PlanningConfig = PlanningConfig()
+    frontier: FrontierConfig = FrontierConfig()
+    explore: ExploreConfig = ExploreConfig()
+
+
+def _format_validation(err: ValidationError) -> str:
+    parts = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "<root>"
+        parts.append(f"{loc}: {e['msg']}")
+    return "; ".join(parts)
+
+
+def config_from_dict(data: dict[str, Any] | None, path: str | Path | None = None) -> GntSlamConfig:
+    """Validate a nested dict into the config tree; errors name the field."""
+    try:
+        return GntSlamConfig.model_validate(data or {})
+    except ValidationError as err:
+        raise ConfigError(_format_validation(err), path) from None
+
+
+def load_config(path: str | Path | None) -> GntSlamConfig:
+    """Load a YAML config (partial trees are filled with defaults); None gives defaults."""
+    if path is None:
+        return GntSlamConfig()
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError("config file not found", path) from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f"not valid YAML ({err.__class__.__name__})", path) from None
+    if data is not None and not isinstance(data, dict):
+        raise ConfigError("top level must be a mapping", path)
+    return config_from_dict(data, path)
+
+
+def dump_config(config: GntSlamConfig) -> str:
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False)
+
+
+def save_config(config: GntSlamConfig, path: str | Path) -> None:
+    Path(path).write_text(dump_config(config))

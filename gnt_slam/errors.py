@@ -1,0 +1,41 @@
+"""The one error boundary of gnt_slam.
+
+Everything the user can get wrong (a world file, a config, a log) raises a subclass of
+:class:`GntSlamError` whose message names the file and the problem. The CLI catches
+``GntSlamError`` in one place, prints the message on one line and exits with status 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class GntSlamError(Exception):
+    """Base class of every error gnt_slam raises on bad input."""
+
+    def __init__(self, message: str, path: str | Path | None = None, line: int | None = None):
+        self.path = Path(path) if path is not None else None
+        self.line = line
+        where = ""
+        if self.path is not None:
+            where = f"{self.path}"
+            if line is not None:
+                where += f":{line}"
+            where += ": "
+        super().__init__(f"{where}{message}")
+
+
+class WorldError(GntSlamError):
+    """A world file (polygon YAML or map_server YAML + image) is malformed."""
+
+
+class ConfigError(GntSlamError):
+    """A configuration file or value is invalid."""
+
+
+class LogFormatError(GntSlamError):
+    """A laser log (CARMEN) line is malformed."""
+
+
+class RunFolderError(GntSlamError):
+    """A run folder cannot be written or read."""
