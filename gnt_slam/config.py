@@ -85,6 +85,19 @@ class SlamConfig(_Section):
     loop_min_overlap: float = Field(0.5, ge=0.0, le=1.0)
     loop_robust_kernel: str = Field("cauchy", pattern="^(huber|cauchy)$")
     loop_robust_k: float = Field(1.0, gt=0.0)
+    # --- added by the SLAM helper (issue 3) ---
+    icp_normal_neighbours: int = Field(10, ge=3)  # k of the in-plane PCA normals
+    icp_sigma_floor_m: float = Field(0.01, gt=0.0)  # floor of the residual std s
+    icp_covariance_inflation: float = Field(20.0, ge=1.0)  # correlated-residual factor
+    submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
+    map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
+    loop_max_candidates: int = Field(3, ge=1)  # ICP-verify at most this many per keyframe
+    loop_candidate_sigmas: float = Field(3.0, gt=0.0)  # search radius += this * position std
+    loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
+    loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
+    loop_overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test
+    loop_correspondence_m: float = Field(1.0, gt=0.0)  # ICP correspondence distance for loops
+    loop_cooldown_keyframes: int = Field(3, ge=0)  # keyframes between loop searches after one
 
 
 class GapConfig(_Section):
@@ -103,6 +116,8 @@ class GapConfig(_Section):
     loose_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # gamma of matrix A
     confirm_after: int = Field(3, ge=1)  # persistence N
     disappear_after: int = Field(3, ge=1)  # M missed steps
+    hole_fill_bins: int = Field(2, ge=0)  # empty runs of rho this short between hits are filled
+    continuity_radius_m: float = Field(0.15, gt=0.0)  # a jump bridged by map points is no gap
 
 
 class GntConfig(_Section):
@@ -119,6 +134,23 @@ class PlanningConfig(_Section):
     replan_goal_shift_m: float = Field(0.3, gt=0.0)
     stuck_time_s: float = Field(10.0, gt=0.0)
     blacklist_radius_m: float = Field(0.5, gt=0.0)
+    # occupancy grid
+    ray_step_cells: float = Field(0.5, gt=0.0, le=1.0)  # free-space sample spacing along a beam
+    occupied_min_ratio: float = Field(0.1, gt=0.0, le=1.0)  # hits / (hits + passes) to be a wall
+    grid_chunk_cells: int = Field(64, ge=8)  # the grid grows in chunks of this many cells
+    fill_free_holes: bool = True  # close one-cell unknown holes between diverging beams
+    # path search
+    wall_penalty: float = Field(2.0, ge=0.0)  # extra cost factor at the inflation boundary
+    wall_penalty_distance_m: float = Field(0.3, ge=0.0)  # penalty fades to 0 this far out
+    escape_radius_m: float = Field(0.6, ge=0.0)  # start inside inflation: nearest free cell
+    goal_snap_radius_m: float = Field(0.6, ge=0.0)  # goals in inflation/unknown snap this far
+    # controller and navigator
+    rotate_in_place_rad: float = Field(0.8, gt=0.0)  # heading error above which to turn on spot
+    heading_gain: float = Field(2.0, gt=0.0)  # omega = gain * heading error (clipped)
+    slowdown_distance_m: float = Field(0.8, gt=0.0)  # speed ramps down within this of the goal
+    min_speed_mps: float = Field(0.05, ge=0.0)
+    off_path_m: float = Field(0.5, gt=0.0)  # replan when farther than this from the path
+    progress_epsilon_m: float = Field(0.1, gt=0.0)  # less than this is "no progress"
 
 
 class FrontierConfig(_Section):
@@ -127,6 +159,7 @@ class FrontierConfig(_Section):
     potential_scale: float = Field(1.0, ge=0.0)
     gain_scale: float = Field(0.0, ge=0.0)
     min_frontier_size_m: float = Field(0.3, ge=0.0)
+    goal_at_centroid: bool = False  # False: cluster cell nearest by path (explore_lite default)
 
 
 class ExploreConfig(_Section):

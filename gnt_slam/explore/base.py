@@ -1,0 +1,45 @@
+"""The strategy interface: GNT and frontier exploration are interchangeable behind it."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from gnt_slam.gaps.types import GapEvent, TrackedGap
+from gnt_slam.planning.navigator import NavStatus
+from gnt_slam.planning.occupancy import OccupancyGrid
+
+
+@dataclass
+class DecisionContext:
+    """What a strategy may look at: the robot's estimate and its own map, never ground truth."""
+
+    step: int
+    T_map_robot: np.ndarray
+    grid: OccupancyGrid
+    nav_status: NavStatus
+    path_cost: Callable[[np.ndarray], float]  # xy -> path length [m] (inf if unreachable)
+    dist_field: Callable[[], np.ndarray]  # Dijkstra distance field from the robot (lazy)
+    gaps: list[TrackedGap] = field(default_factory=list)
+    events: list[GapEvent] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """``done`` ends the mission: ``complete`` when the strategy's own test of completion holds
+    (every GNT leaf primitive, no frontier left), otherwise the robot is stuck."""
+
+    goal_xy: np.ndarray | None
+    done: bool = False
+    complete: bool = False
+    target: str = ""  # human-readable: "gap 12" or "frontier (3.1, 4.0)"
+
+
+class Strategy(Protocol):
+    name: str
+    uses_gaps: bool
+
+    def decide(self, ctx: DecisionContext) -> Decision: ...

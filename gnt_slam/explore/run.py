@@ -1,0 +1,139 @@
+"""`gnt-slam explore`: load, run a mission, write the run folder (DESIGN.md "Run folder")."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from gnt_slam.config import GntSlamConfig, dump_config, load_config
+from gnt_slam.explore.mission import Mission
+from gnt_slam.explore.recorder import MissionRecorder
+from gnt_slam.io.g2o import write_g2o
+from gnt_slam.io.map_server import write_map_server
+from gnt_slam.io.ply import write_ply
+from gnt_slam.io.run_folder import atomic_folder, write_json, write_jsonl
+from gnt_slam.io.tum import write_tum
+from gnt_slam.world import World, load_world
+
+log = logging.getLogger(__name__)
+
+GIF_EVERY_STEPS = 10
+
+
+def resolve_config(
+    config_path: Path | None, strategy: str, mapping: str, seed: int, max_steps: int | None
+) -> GntSlamConfig:
+    """The config file (or defaults) with the command-line choices applied and validated."""
+    config = load_config(config_path)
+    config.seed = seed
+    config.explore.strategy = strategy
+    config.explore.mapping = mapping
+    if max_steps is not None:
+        config.explore.max_steps = max_steps
+    return config
+
+
+def keyframe_ate(mission: Mission) -> tuple[float, float]:
+    """ATE RMSE [m] of the final keyframe estimates and of odometry at the same instants."""
+    steps = mission.recorder.steps
+    if not mission.mapper.keyframes or not steps:
+        return float("nan"), float("nan")
+    t_steps = np.array([r.t_s for r in steps])
+    stamps = np.array([kf.stamp_s for kf in mission.mapper.keyframes])
+    idx = np.clip(np.searchsorted(t_steps, stamps - 1e-9), 0, len(steps) - 1)
+    true_xy = np.array([steps[i].T_world_robot[:2] for i in idx])
+    est_xy = np.array([kf.T_map_robot[:2] for kf in mission.mapper.keyframes])
+    odom_xy = np.array([steps[i].T_odom_robot[:2] for i in idx])
+    rmse = lambda a: float(np.sqrt(np.mean(np.sum((a - true_xy) ** 2, axis=1))))  # noqa: E731
+    return rmse(est_xy), rmse(odom_xy)
+
+
+def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
+    cfg = mission.config
+    ate, ate_odom = keyframe_ate(mission)
+    tree = getattr(mission.strategy, "tree", None)
+    return {
+        "world": world.name,
+        "strategy": cfg.explore.strategy,
+        "mapping": cfg.explore.mapping,
+        "seed": cfg.seed,
+        "terminated": mission.state.terminated,
+        "steps": mission.state.step,
+        "sim_time_s": round(mission.sim_time_s, 3),
+        "wall_time_s": round(wall_time_s, 3),
+        "path_length_m": round(mission.sim.path_length_m, 3),
+        "coverage": round(mission.coverage.coverage, 5),
+        "coverage_curve": mission.coverage_curve(),
+        "path_length_to_90_m": mission.path_length_to(0.90),
+        "path_length_to_95_m": mission.path_length_to(0.95),
+        "collisions": mission.sim.collisions,
+        "ate_rmse_m": round(ate, 4),
+        "ate_rmse_odom_m": round(ate_odom, 4),
+        "loop_closures": mission.mapper.stats.loop_closures_accepted,
+        "keyframes": len(mission.mapper.keyframes),
+        "gnt_nodes": (tree.graph.number_of_nodes() - 1) if tree is not None else 0,
+        "gnt_repairs": tree.repairs if tree is not None else 0,
+        "gap_events": {k: mission.state.gap_events.get(k, 0)
+                       for k in ("appear", "disappear", "split", "merge")},
+        "timing_ms": {k: round(v, 3) for k, v in mission.median_timing_ms().items()},
+    }
+
+
+def write_run_folder(folder: Path, mission: Mission, metrics: dict, gif: bool) -> None:
+    """Every file of DESIGN.md's run folder, into ``folder``."""
+    from gnt_slam.viz.animation import write_gif
+    from gnt_slam.viz.figures import save_coverage_figure, save_final_figure
+
+    rec, mapper = mission.recorder, mission.mapper
+    (folder / "figures").mkdir()
+    (folder / "config.yaml").write_text(dump_config(mission.config))
+    write_json(folder / "metrics.json", metrics)
+    t_s = np.array([r.t_s for r in rec.steps])
+    write_tum(folder / "trajectory_gt.tum", t_s, rec.array("T_world_robot"))
+    write_tum(folder / "trajectory_odom.tum", t_s, rec.array("T_odom_robot"))
+    kf_t = np.array([kf.stamp_s for kf in mapper.keyframes])
+    kf_T = np.array([kf.T_map_robot for kf in mapper.keyframes]).reshape(-1, 3)
+    write_tum(folder / "trajectory_est.tum", kf_t, kf_T)
+    write_g2o(folder / "pose_graph.g2o", mapper.keyframes, mapper.edges)
+    write_ply(folder / "map.ply", mapper.point_map.points_xy)
+    if mission.grid is not None:
+        occ, res, origin = mission.grid.to_map_server()
+        write_map_server(folder / "map", occ, res, origin)
+    tree = getattr(mission.strategy, "tree", None)
+    write_jsonl(folder / "gnt_events.jsonl", tree.event_log if tree is not None else [])
+    write_json(folder / "gnt_final.json", tree.to_node_link() if tree is not None else {})
+    save_final_figure(folder / "figures" / "final.png", mission)
+    save_coverage_figure(folder / "figures" / "coverage.png", [metrics])
+    if gif:
+        write_gif(folder / "exploration.gif", mission)
+
+
+def run_explore(
+    world: str, strategy: str = "gnt", mapping: str = "slam", seed: int = 0,
+    config_path: Path | None = None, out_dir: Path = Path("runs/explore"),
+    max_steps: int | None = None, gif: bool = False, progress: bool = False,
+    config: GntSlamConfig | None = None,
+) -> dict:
+    """Explore ``world`` and write the run folder ``out_dir``; returns metrics.json's content."""
+    if config is None:
+        config = resolve_config(config_path, strategy, mapping, seed, max_steps)
+    world_obj = load_world(world)
+    recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else 0)
+    mission = Mission(world_obj, config, recorder)
+    t0 = time.perf_counter()
+    with tqdm(total=config.explore.max_steps, disable=not progress, unit="step",
+              desc=f"{world_obj.name}/{config.explore.strategy}", leave=False) as bar:
+        def on_step(m: Mission) -> None:
+            bar.update(1)
+            if m.state.step % 10 == 0:
+                bar.set_postfix(coverage=f"{m.coverage.coverage:.3f}")
+
+        mission.run(config.explore.max_steps, on_step=on_step)
+    metrics = mission_metrics(mission, world_obj, time.perf_counter() - t0)
+    with atomic_folder(out_dir) as folder:
+        write_run_folder(folder, mission, metrics, gif)
+    return metrics

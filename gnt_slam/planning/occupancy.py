@@ -1,0 +1,220 @@
+"""Occupancy grid from the estimated map: free space ray-traced from the keyframe scans in their
+estimated poses, occupied cells from the scan points, inflated by the robot radius plus a margin.
+
+Cell (row, col) covers ``origin_xy + [col, row] * resolution_m`` to one cell further; rows grow
+with y (row 0 = min y). :meth:`OccupancyGrid.to_map_server` flips rows for image order.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from functools import cached_property
+
+import numpy as np
+from scipy import ndimage
+
+from gnt_slam.config import PlanningConfig
+from gnt_slam.planning.raytrace import accumulate_counts, keyframe_bounds, lattice_extent
+from gnt_slam.slam.base import Keyframe
+
+log = logging.getLogger(__name__)
+
+UNKNOWN = -1
+FREE = 0
+OCCUPIED = 100
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def state_from_counts(hits: np.ndarray, passes: np.ndarray, config: PlanningConfig) -> np.ndarray:
+    """int8 cell states: occupied wins where hits are a large enough share of observations."""
+    seen = (hits + passes) > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        occupied = (hits > 0) & (hits >= config.occupied_min_ratio * (hits + passes))
+    free = seen & ~occupied
+    if config.fill_free_holes:
+        # one-cell unknown holes between beams that diverge at long range
+        free |= ndimage.binary_closing(free, structure=_EIGHT) & ~seen
+    state = np.full(hits.shape, UNKNOWN, dtype=np.int8)
+    state[free] = FREE
+    state[occupied] = OCCUPIED
+    return state
+
+
+class OccupancyGrid:
+    """An immutable snapshot of the planning grid (states, clearance, traversable cells)."""
+
+    def __init__(
+        self,
+        state: np.ndarray,
+        origin_xy: np.ndarray,
+        resolution_m: float,
+        inflation_m: float,
+        version: int = 0,
+    ):
+        self.state = np.asarray(state, dtype=np.int8)
+        self.origin_xy = np.asarray(origin_xy, dtype=float).reshape(2)
+        self.resolution_m = float(resolution_m)
+        self.inflation_m = float(inflation_m)  # robot radius + margin
+        self.version = version
+        self.occupied = self.state == OCCUPIED
+        self.free = self.state == FREE
+        self.known = self.state != UNKNOWN
+        # distance from each cell centre to the nearest occupied cell centre [m]
+        if self.occupied.any():
+            self.clearance_m = ndimage.distance_transform_edt(~self.occupied) * self.resolution_m
+        else:
+            self.clearance_m = np.full(self.state.shape, np.inf)
+        self.traversable = self.free & (self.clearance_m > self.inflation_m)
+
+    @classmethod
+    def from_keyframes(
+        cls,
+        keyframes: Sequence[Keyframe],
+        planning_config: PlanningConfig,
+        max_range_m: float,
+        robot_radius_m: float,
+    ) -> OccupancyGrid:
+        """Build the grid from scratch from every keyframe in its current pose estimate."""
+        res = planning_config.grid_resolution_m
+        lo, hi = keyframe_bounds(keyframes, max_range_m)
+        origin_xy, shape = lattice_extent(lo, hi, res, planning_config.grid_chunk_cells)
+        hits = np.zeros(shape, dtype=np.int32)
+        passes = np.zeros(shape, dtype=np.int32)
+        accumulate_counts(hits, passes, origin_xy, res, keyframes, max_range_m,
+                          planning_config.ray_step_cells)
+        state = state_from_counts(hits, passes, planning_config)
+        return cls(state, origin_xy, res, robot_radius_m + planning_config.inflation_margin_m)
+
+    # --- geometry --------------------------------------------------------------------------
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.state.shape
+
+    def world_to_cell(self, points_xy: np.ndarray) -> np.ndarray:
+        """(N, 2) map-frame points to (N, 2) int cells [row, col] (may be out of bounds)."""
+        points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        col_row = np.floor((points_xy - self.origin_xy) / self.resolution_m).astype(np.int64)
+        return col_row[:, ::-1]
+
+    def cell_to_world(self, cells_rc: np.ndarray) -> np.ndarray:
+        """(N, 2) cells [row, col] to (N, 2) map-frame cell centres."""
+        cells_rc = np.asarray(cells_rc).reshape(-1, 2)
+        return self.origin_xy + (cells_rc[:, ::-1] + 0.5) * self.resolution_m
+
+    def in_bounds(self, cells_rc: np.ndarray) -> np.ndarray:
+        cells_rc = np.asarray(cells_rc).reshape(-1, 2)
+        h, w = self.shape
+        return (cells_rc[:, 0] >= 0) & (cells_rc[:, 0] < h) & (cells_rc[:, 1] >= 0) & (
+            cells_rc[:, 1] < w
+        )
+
+    def _lookup(self, layer: np.ndarray, points_xy: np.ndarray, outside) -> np.ndarray:
+        cells = self.world_to_cell(points_xy)
+        inside = self.in_bounds(cells)
+        out = np.full(len(cells), outside, dtype=layer.dtype)
+        out[inside] = layer[cells[inside, 0], cells[inside, 1]]
+        return out
+
+    def known_mask(self, points_xy: np.ndarray) -> np.ndarray:
+        """True where the point's cell has been observed (free or occupied)."""
+        return self._lookup(self.known, points_xy, False)
+
+    def free_mask(self, points_xy: np.ndarray) -> np.ndarray:
+        """True where the point's cell is known free."""
+        return self._lookup(self.free, points_xy, False)
+
+    def traversable_mask(self, points_xy: np.ndarray) -> np.ndarray:
+        return self._lookup(self.traversable, points_xy, False)
+
+    def clearance_at(self, points_xy: np.ndarray) -> np.ndarray:
+        """Distance to the nearest occupied cell [m] (0 outside the grid)."""
+        return self._lookup(self.clearance_m, points_xy, 0.0)
+
+    @cached_property
+    def nearest_traversable_rc(self) -> np.ndarray:
+        """(2, H, W) [row, col] of the nearest traversable cell of every cell."""
+        if not self.traversable.any():
+            return np.full((2, *self.shape), -1, dtype=np.int64)
+        _, idx = ndimage.distance_transform_edt(~self.traversable, return_indices=True)
+        return idx
+
+    # --- export ----------------------------------------------------------------------------
+
+    def to_map_server(self) -> tuple[np.ndarray, float, np.ndarray]:
+        """(int8 (H, W) in {-1, 0, 100}, row 0 = max y as map_server images), resolution, origin."""
+        return np.flipud(self.state).copy(), self.resolution_m, self.origin_xy.copy()
+
+
+class GridBuilder:
+    """Keeps hit/pass counts and adds only new keyframes; rebuilds when the mapper rebuilt its
+    map (loop closure moved the poses). The counts grow in chunks as the map extent grows."""
+
+    def __init__(self, planning_config: PlanningConfig, max_range_m: float, robot_radius_m: float):
+        self.config = planning_config
+        self.max_range_m = max_range_m
+        self.inflation_m = robot_radius_m + planning_config.inflation_margin_m
+        self.n_integrated = 0
+        self.full_rebuilds = 0
+        self._map_rebuilds = -1
+        self._version = 0
+        self._hits = np.zeros((0, 0), dtype=np.int32)
+        self._passes = np.zeros((0, 0), dtype=np.int32)
+        self._origin_xy = np.zeros(2)
+        self._grid: OccupancyGrid | None = None
+
+    @property
+    def grid(self) -> OccupancyGrid | None:
+        return self._grid
+
+    def update(self, mapper) -> OccupancyGrid:
+        """The grid for the mapper's current keyframes (the cached one if nothing changed)."""
+        keyframes = mapper.keyframes
+        rebuilds = mapper.stats.map_rebuilds
+        if rebuilds != self._map_rebuilds or len(keyframes) < self.n_integrated:
+            self._reset()
+            self._map_rebuilds = rebuilds
+            self.full_rebuilds += 1
+        new = keyframes[self.n_integrated:]
+        if self._grid is not None and not new:
+            return self._grid
+        if new:
+            self._integrate(new)
+        self._version += 1
+        state = state_from_counts(self._hits, self._passes, self.config)
+        self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
+                                   self.inflation_m, version=self._version)
+        return self._grid
+
+    def _reset(self) -> None:
+        self.n_integrated = 0
+        self._hits = np.zeros((0, 0), dtype=np.int32)
+        self._passes = np.zeros((0, 0), dtype=np.int32)
+
+    def _integrate(self, keyframes: Sequence[Keyframe]) -> None:
+        self._ensure_extent(*keyframe_bounds(keyframes, self.max_range_m))
+        accumulate_counts(self._hits, self._passes, self._origin_xy,
+                          self.config.grid_resolution_m, keyframes, self.max_range_m,
+                          self.config.ray_step_cells)
+        self.n_integrated += len(keyframes)
+
+    def _ensure_extent(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
+        """Grow the count arrays (on the chunk lattice) to cover [lo_xy, hi_xy]."""
+        res = self.config.grid_resolution_m
+        h, w = self._hits.shape
+        if h and w:
+            old_hi = self._origin_xy + np.array([w, h]) * res
+            lo_xy = np.minimum(lo_xy, self._origin_xy + 0.5 * res)
+            hi_xy = np.maximum(hi_xy, old_hi - 0.5 * res)
+        origin_xy, shape = lattice_extent(lo_xy, hi_xy, res, self.config.grid_chunk_cells)
+        if shape == (h, w) and np.allclose(origin_xy, self._origin_xy):
+            return
+        off_col, off_row = np.rint((self._origin_xy - origin_xy) / res).astype(int)
+        hits = np.zeros(shape, dtype=np.int32)
+        passes = np.zeros(shape, dtype=np.int32)
+        if h and w:
+            hits[off_row:off_row + h, off_col:off_col + w] = self._hits
+            passes[off_row:off_row + h, off_col:off_col + w] = self._passes
+            log.debug("grid grown from %s to %s cells", (h, w), shape)
+        self._hits, self._passes, self._origin_xy = hits, passes, origin_xy

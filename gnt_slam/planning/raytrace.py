@@ -1,0 +1,109 @@
+"""Vectorised ray tracing of keyframe scans into hit / pass counts on a fixed cell lattice."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gnt_slam.geometry import transform_points
+from gnt_slam.slam.base import Keyframe
+
+_KEYFRAMES_PER_BATCH = 24  # bounds the memory of the sample arrays (~181 beams x 160 samples)
+
+
+def keyframe_bounds(keyframes: Sequence[Keyframe], max_range_m: float) -> tuple[np.ndarray, ...]:
+    """Map-frame box [lo_xy, hi_xy] covering every keyframe's sensor footprint."""
+    if not keyframes:
+        return np.array([-max_range_m, -max_range_m]), np.array([max_range_m, max_range_m])
+    xy = np.array([kf.T_map_robot[:2] for kf in keyframes])
+    return xy.min(axis=0) - max_range_m, xy.max(axis=0) + max_range_m
+
+
+def lattice_extent(
+    lo_xy: np.ndarray, hi_xy: np.ndarray, resolution_m: float, chunk_cells: int
+) -> tuple[np.ndarray, tuple[int, int]]:
+    """Origin and (H, W) of the smallest chunk-aligned grid holding [lo, hi] plus one chunk of
+    padding; chunks sit on a global lattice so grids of different extents align exactly."""
+    chunk_m = chunk_cells * resolution_m
+    lo_chunk = np.floor(np.asarray(lo_xy) / chunk_m) - 1
+    hi_chunk = np.ceil(np.asarray(hi_xy) / chunk_m) + 1
+    n_cols, n_rows = ((hi_chunk - lo_chunk) * chunk_cells).astype(int)
+    return lo_chunk * chunk_m, (int(n_rows), int(n_cols))
+
+
+def _beam_geometry(keyframes: Sequence[Keyframe], max_range_m: float, resolution_m: float):
+    """Per beam: map-frame origin, unit direction and free length [m] (hits stop one cell
+    short of the return so the wall cell is not cleared by its own beam)."""
+    origins, dirs, lengths = [], [], []
+    for kf in keyframes:
+        if kf.scan is not None:
+            ranges_m = np.asarray(kf.scan.ranges_m, dtype=float)
+            angles_rad = np.asarray(kf.scan.angles_rad, dtype=float) + kf.T_map_robot[2]
+            no_return = np.isfinite(ranges_m) & (ranges_m >= kf.scan.max_range_m - 1e-6)
+            no_return |= np.isposinf(ranges_m)
+            hit = np.isfinite(ranges_m) & (ranges_m > 0.0) & ~no_return
+            length_m = np.where(no_return, max_range_m,
+                                np.minimum(ranges_m, max_range_m) - resolution_m)
+            keep = hit | no_return  # NaN (dropped) beams clear nothing
+        else:  # no raw scan kept: trace towards the points only
+            rel = np.asarray(kf.points_robot_xy, dtype=float).reshape(-1, 2)
+            angles_rad = np.arctan2(rel[:, 1], rel[:, 0]) + kf.T_map_robot[2]
+            length_m = np.minimum(np.hypot(rel[:, 0], rel[:, 1]), max_range_m) - resolution_m
+            keep = np.ones(len(rel), dtype=bool)
+        keep &= length_m > 0.0
+        n = int(keep.sum())
+        origins.append(np.broadcast_to(kf.T_map_robot[:2], (n, 2)))
+        dirs.append(np.column_stack([np.cos(angles_rad[keep]), np.sin(angles_rad[keep])]))
+        lengths.append(length_m[keep])
+    if not origins:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0)
+    return np.concatenate(origins), np.concatenate(dirs), np.concatenate(lengths)
+
+
+def _flat_cells(points_xy: np.ndarray, origin_xy: np.ndarray, resolution_m: float,
+                shape: tuple[int, int]) -> np.ndarray:
+    """Flat cell indices of the in-bounds points."""
+    col_row = np.floor((points_xy - origin_xy) / resolution_m).astype(np.int64)
+    h, w = shape
+    inside = (col_row[:, 0] >= 0) & (col_row[:, 0] < w) & (col_row[:, 1] >= 0) & (
+        col_row[:, 1] < h
+    )
+    return col_row[inside, 1] * w + col_row[inside, 0]
+
+
+def _sample_beams(origins_xy, dirs_xy, lengths_m, step_m) -> np.ndarray:
+    """Points every step_m along every beam from its origin to its free length."""
+    n_samples = np.floor(lengths_m / step_m).astype(np.int64) + 1
+    beam = np.repeat(np.arange(len(lengths_m)), n_samples)
+    first = np.repeat(np.cumsum(n_samples) - n_samples, n_samples)
+    t_m = (np.arange(len(beam)) - first) * step_m
+    return origins_xy[beam] + dirs_xy[beam] * t_m[:, None]
+
+
+def accumulate_counts(
+    hits: np.ndarray,
+    passes: np.ndarray,
+    origin_xy: np.ndarray,
+    resolution_m: float,
+    keyframes: Sequence[Keyframe],
+    max_range_m: float,
+    ray_step_cells: float,
+) -> None:
+    """Add the keyframes' beam passes and point hits to the (caller-owned) count arrays."""
+    shape = hits.shape
+    n_cells = hits.size
+    for start in range(0, len(keyframes), _KEYFRAMES_PER_BATCH):
+        batch = keyframes[start:start + _KEYFRAMES_PER_BATCH]
+        origins, dirs, lengths = _beam_geometry(batch, max_range_m, resolution_m)
+        samples = _sample_beams(origins, dirs, lengths, ray_step_cells * resolution_m)
+        cells = _flat_cells(samples, origin_xy, resolution_m, shape)
+        passes += np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
+        points = [transform_points(kf.T_map_robot, kf.points_robot_xy) for kf in batch]
+        points_xy = np.concatenate(points) if points else np.zeros((0, 2))
+        if len(points_xy):
+            ranges = np.concatenate([np.hypot(*np.asarray(kf.points_robot_xy).reshape(-1, 2).T)
+                                     for kf in batch])
+            points_xy = points_xy[ranges <= max_range_m]
+        cells = _flat_cells(points_xy, origin_xy, resolution_m, shape)
+        hits += np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)

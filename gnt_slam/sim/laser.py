@@ -1,0 +1,51 @@
+"""Simulated planar laser (SICK-type by default): true ranges plus Gaussian noise and dropouts.
+
+Measurement model: z_i = r_i + n_i, n_i ~ N(0, sigma^2) for beams that hit a wall within
+range; beams with no wall within max range return exactly ``max_range_m`` ("no return", as real
+drivers report it); noisy ranges are clipped to [0, max_range_m]; each beam is dropped (NaN)
+independently with probability ``dropout_prob``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gnt_slam.config import LaserConfig
+from gnt_slam.scan import LaserScan
+from gnt_slam.sim.raycast import raycast
+from gnt_slam.world.model import World
+
+
+def beam_angles(config: LaserConfig) -> np.ndarray:
+    """Robot-frame bearings, anticlockwise, centred on the heading; a full circle has no repeat."""
+    half = 0.5 * config.fov_rad
+    full_circle = np.isclose(config.fov_rad, 2 * np.pi)
+    return np.linspace(-half, half, config.n_beams, endpoint=not full_circle)
+
+
+class Laser:
+    """Laser(world, config, rng).scan(T_world_robot) -> LaserScan."""
+
+    def __init__(self, world: World, config: LaserConfig, rng: np.random.Generator):
+        self.world = world
+        self.config = config
+        self.rng = rng
+        self.angles_rad = beam_angles(config)
+
+    def true_ranges(self, T_world_robot: np.ndarray, angles_rad: np.ndarray | None = None):
+        """Noise-free ranges (capped at max range) along robot-frame bearings."""
+        angles = self.angles_rad if angles_rad is None else angles_rad
+        return raycast(
+            T_world_robot[:2], angles + T_world_robot[2], self.world.segments_xy,
+            self.config.max_range_m,
+        )
+
+    def scan(self, T_world_robot: np.ndarray, stamp_s: float = 0.0) -> LaserScan:
+        cfg = self.config
+        true_m = self.true_ranges(np.asarray(T_world_robot, dtype=float))
+        hit = true_m < cfg.max_range_m
+        noise = self.rng.normal(0.0, cfg.range_noise_std_m, size=true_m.shape)
+        ranges_m = np.where(hit, np.clip(true_m + noise, 0.0, cfg.max_range_m), cfg.max_range_m)
+        if cfg.dropout_prob > 0.0:
+            ranges_m[self.rng.random(ranges_m.shape) < cfg.dropout_prob] = np.nan
+        return LaserScan(ranges_m, self.angles_rad.copy(), cfg.max_range_m, stamp_s)

@@ -1,0 +1,158 @@
+"""Planar scan matching: open3d point-to-plane ICP reduced to SE(2), with a data-driven covariance.
+
+This is the only module that calls open3d's registration. Points are planar (z = 0); the target's
+normals are computed IN THE PLANE from the PCA of each point's k nearest neighbours (open3d's own
+normal estimate on a flat cloud returns +-z, which makes point-to-plane meaningless in 2D).
+
+Covariance (Censi, "An accurate closed-form estimate of ICP's covariance", ICRA 2007, the
+Hessian term): with point-to-plane residuals r_i = n_i^T (R p_i + t - q_i) and a body-frame
+perturbation delta = (dx, dy, dtheta) of the source pose, the Jacobian row is
+J_i = [n'_x, n'_y, n'_y p_x - n'_x p_y] with n' = R^T n_i, and
+    Sigma = s^2 (J^T J)^-1,   s^2 = sum r_i^2 / (N - 3)
+so a featureless corridor (all normals across it) leaves J^T J nearly singular along it and the
+covariance large along the corridor. Residuals of neighbouring beams are correlated, so J^T J
+over-counts independent evidence; ``covariance_inflation`` (config) accounts for that.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from scipy.spatial import cKDTree
+
+from gnt_slam.geometry import from_matrix, rotation, to_matrix
+from gnt_slam.slam.point_map import to_o3d
+
+log = logging.getLogger(__name__)
+
+_REG = o3d.pipelines.registration
+# Tikhonov term added to J^T J before inversion so a fully degenerate direction gives a large,
+# finite variance instead of a singular matrix [units of J^T J: 1 and m^2].
+_HESSIAN_REGULARISER = 1e-9
+
+
+@dataclass
+class IcpResult:
+    """Result of registering a source scan to a target: ``T_target_source`` (x, y, yaw)."""
+
+    T_target_source: np.ndarray
+    covariance: np.ndarray  # 3x3, body frame of the source pose, order (x, y, theta)
+    fitness: float  # fraction of source points with a correspondence
+    rmse_m: float  # RMS point-to-plane residual of the final correspondences
+    n_correspondences: int
+
+    @property
+    def information(self) -> np.ndarray:
+        return np.linalg.inv(self.covariance)
+
+
+def planar_normals(points_xy: np.ndarray, k: int = 10) -> np.ndarray:
+    """(N, 2) unit normals from the PCA of the k nearest neighbours (smallest eigenvector)."""
+    points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    n = len(points_xy)
+    if n < 3:
+        return np.tile([1.0, 0.0], (n, 1))
+    k = min(k, n)
+    _, idx = cKDTree(points_xy).query(points_xy, k=k)
+    neigh = points_xy[idx]  # (N, k, 2)
+    centred = neigh - neigh.mean(axis=1, keepdims=True)
+    scatter = np.einsum("nki,nkj->nij", centred, centred)  # C = sum (q - mu)(q - mu)^T
+    _, eigvec = np.linalg.eigh(scatter)  # ascending eigenvalues
+    return eigvec[:, :, 0]
+
+
+def _cloud_with_normals(points_xy: np.ndarray, normals_xy: np.ndarray) -> o3d.geometry.PointCloud:
+    cloud = to_o3d(points_xy)
+    normals = np.zeros((len(normals_xy), 3))
+    normals[:, :2] = normals_xy
+    cloud.normals = o3d.utility.Vector3dVector(normals)
+    return cloud
+
+
+def point_to_plane_covariance(
+    source_xy: np.ndarray,
+    target_xy: np.ndarray,
+    target_normals_xy: np.ndarray,
+    T_target_source: np.ndarray,
+    pairs: np.ndarray,
+    sigma_floor_m: float,
+    inflation: float = 1.0,
+) -> tuple[np.ndarray, float]:
+    """Covariance s^2 (J^T J)^-1 of the final correspondences and their RMS residual [m]."""
+    p = source_xy[pairs[:, 0]]
+    q = target_xy[pairs[:, 1]]
+    n = target_normals_xy[pairs[:, 1]]
+    R = rotation(T_target_source[2])
+    r = np.sum(n * (p @ R.T + T_target_source[:2] - q), axis=1)  # r_i = n^T (R p + t - q)
+    n_body = n @ R  # n' = R^T n, row-wise
+    J = np.column_stack(
+        [n_body[:, 0], n_body[:, 1], n_body[:, 1] * p[:, 0] - n_body[:, 0] * p[:, 1]]
+    )
+    dof = max(len(r) - 3, 1)
+    rmse_m = float(np.sqrt(np.mean(r**2))) if len(r) else np.inf
+    s2 = max(float(np.sum(r**2)) / dof, sigma_floor_m**2)  # s^2 = sum r^2 / (N - 3), floored
+    H = J.T @ J + _HESSIAN_REGULARISER * np.eye(3)
+    cov = inflation * s2 * np.linalg.inv(H)
+    return 0.5 * (cov + cov.T), rmse_m
+
+
+def register_planar(
+    source_xy: np.ndarray,
+    target_xy: np.ndarray,
+    T_init: np.ndarray,
+    max_correspondence_m: float,
+    max_iterations: int = 50,
+    target_normals_xy: np.ndarray | None = None,
+    normal_neighbours: int = 10,
+    sigma_floor_m: float = 0.01,
+    covariance_inflation: float = 1.0,
+) -> IcpResult:
+    """Point-to-plane ICP of ``source_xy`` (its own frame) onto ``target_xy``, seeded with
+    ``T_init`` = T_target_source; returns the planar result and its covariance."""
+    source_xy = np.asarray(source_xy, dtype=float).reshape(-1, 2)
+    target_xy = np.asarray(target_xy, dtype=float).reshape(-1, 2)
+    if len(source_xy) < 3 or len(target_xy) < 3:
+        return IcpResult(np.asarray(T_init, float).copy(), np.eye(3) * 1e6, 0.0, np.inf, 0)
+    if target_normals_xy is None:
+        target_normals_xy = planar_normals(target_xy, normal_neighbours)
+    result = _REG.registration_icp(
+        to_o3d(source_xy),
+        _cloud_with_normals(target_xy, target_normals_xy),
+        max_correspondence_m,
+        _as_4x4(T_init),
+        _REG.TransformationEstimationPointToPlane(),
+        _REG.ICPConvergenceCriteria(max_iteration=max_iterations),
+    )
+    T = from_matrix(np.asarray(result.transformation))  # 6-DoF -> (x, y, yaw)
+    pairs = np.asarray(result.correspondence_set, dtype=int).reshape(-1, 2)
+    if len(pairs) < 3:
+        return IcpResult(T, np.eye(3) * 1e6, float(result.fitness), np.inf, len(pairs))
+    cov, rmse_m = point_to_plane_covariance(
+        source_xy, target_xy, target_normals_xy, T, pairs, sigma_floor_m, covariance_inflation
+    )
+    return IcpResult(T, cov, float(result.fitness), rmse_m, len(pairs))
+
+
+def overlap_fraction(
+    source_xy: np.ndarray, target_xy: np.ndarray, T_target_source: np.ndarray, radius_m: float
+) -> float:
+    """Symmetric overlap: the smaller of the fractions of source and of target points that have
+    a partner of the other cloud within ``radius_m`` after alignment."""
+    if len(source_xy) == 0 or len(target_xy) == 0:
+        return 0.0
+    R = rotation(T_target_source[2])
+    src_in_target = source_xy @ R.T + T_target_source[:2]
+    d_src, _ = cKDTree(target_xy).query(src_in_target, k=1, distance_upper_bound=radius_m)
+    d_tgt, _ = cKDTree(src_in_target).query(target_xy, k=1, distance_upper_bound=radius_m)
+    return float(min(np.mean(np.isfinite(d_src)), np.mean(np.isfinite(d_tgt))))
+
+
+def _as_4x4(T_xy_yaw: np.ndarray) -> np.ndarray:
+    M3 = to_matrix(np.asarray(T_xy_yaw, dtype=float))
+    M = np.eye(4)
+    M[:2, :2] = M3[:2, :2]
+    M[:2, 3] = M3[:2, 2]
+    return M

@@ -1,0 +1,112 @@
+"""Thin wrapper over GTSAM iSAM2 for a planar pose graph: the only module that touches gtsam.
+
+Variables are ``Pose2`` keyed ``X(i)`` (``gtsam.symbol_shorthand.X``). Factors: a prior on the
+first pose, ``BetweenFactorPose2`` for ICP / odometry constraints (Gaussian with the given
+information matrix) and for loop closures (the same, wrapped in a robust M-estimator).
+
+GTSAM's Pose2 tangent order is (x, y, theta), the same order as the rest of gnt_slam, and a
+BetweenFactorPose2 error is Logmap(measured^-1 * (X_i^-1 X_j)), the body frame of j, which is the
+frame the ICP covariance is computed in.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import X
+
+log = logging.getLogger(__name__)
+
+
+def _pose2(T: np.ndarray) -> gtsam.Pose2:
+    return gtsam.Pose2(float(T[0]), float(T[1]), float(T[2]))
+
+
+def _array(p: gtsam.Pose2) -> np.ndarray:
+    return np.array([p.x(), p.y(), p.theta()])
+
+
+def robust_kernel(kind: str, k: float):
+    """The M-estimator of loop closures: Cauchy or Huber with threshold ``k`` (whitened)."""
+    if kind == "cauchy":
+        return gtsam.noiseModel.mEstimator.Cauchy.Create(k)
+    if kind == "huber":
+        return gtsam.noiseModel.mEstimator.Huber.Create(k)
+    raise ValueError(f"unknown robust kernel {kind!r}")
+
+
+class PoseGraph:
+    """Incremental pose graph: add variables and factors, then ``update()`` runs iSAM2."""
+
+    def __init__(self, relinearize_threshold: float = 0.01, relinearize_skip: int = 1):
+        params = gtsam.ISAM2Params()
+        params.setRelinearizeThreshold(relinearize_threshold)
+        params.relinearizeSkip = relinearize_skip
+        self._isam = gtsam.ISAM2(params)
+        self._new_factors = gtsam.NonlinearFactorGraph()
+        self._new_values = gtsam.Values()
+        self._all_factors = gtsam.NonlinearFactorGraph()  # kept for export (g2o) and tests
+        self._estimate = gtsam.Values()
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def add_pose(self, i: int, T_map_robot_guess: np.ndarray) -> None:
+        """New variable X(i) with its initial guess."""
+        self._new_values.insert(X(i), _pose2(T_map_robot_guess))
+        self._n += 1
+
+    def add_prior(self, i: int, T_map_robot: np.ndarray, sigmas: np.ndarray) -> None:
+        noise = gtsam.noiseModel.Diagonal.Sigmas(np.asarray(sigmas, dtype=float))
+        self._add(gtsam.PriorFactorPose2(X(i), _pose2(T_map_robot), noise))
+
+    def add_between(
+        self,
+        i: int,
+        j: int,
+        T_i_j: np.ndarray,
+        information: np.ndarray,
+        robust: tuple[str, float] | None = None,
+    ) -> None:
+        """BetweenFactorPose2 X(i) -> X(j); ``robust = (kernel, k)`` for loop closures."""
+        noise = gtsam.noiseModel.Gaussian.Information(np.asarray(information, dtype=float))
+        if robust is not None:
+            noise = gtsam.noiseModel.Robust.Create(robust_kernel(*robust), noise)
+        self._add(gtsam.BetweenFactorPose2(X(i), X(j), _pose2(T_i_j), noise))
+
+    def _add(self, factor) -> None:
+        self._new_factors.add(factor)
+        self._all_factors.add(factor)
+
+    def update(self, extra_iterations: int = 0) -> None:
+        """One iSAM2 update with the pending factors/values (plus optional extra passes, used
+        after a loop closure so the large correction converges)."""
+        self._isam.update(self._new_factors, self._new_values)
+        for _ in range(extra_iterations):
+            self._isam.update()
+        self._new_factors = gtsam.NonlinearFactorGraph()
+        self._new_values = gtsam.Values()
+        self._estimate = self._isam.calculateEstimate()
+
+    def estimate(self, i: int) -> np.ndarray:
+        return _array(self._estimate.atPose2(X(i)))
+
+    def estimates(self) -> np.ndarray:
+        """(n, 3) current estimates of X(0..n-1)."""
+        return np.array([_array(self._estimate.atPose2(X(i))) for i in range(self._n)])
+
+    def marginal_covariance(self, i: int) -> np.ndarray:
+        """3x3 marginal covariance of X(i) (body frame, order x, y, theta)."""
+        return np.asarray(self._isam.marginalCovariance(X(i)))
+
+    def factor_graph(self) -> gtsam.NonlinearFactorGraph:
+        return self._all_factors
+
+    def values(self) -> gtsam.Values:
+        return self._estimate
+
+    def total_error(self) -> float:
+        return float(self._all_factors.error(self._estimate))
