@@ -96,8 +96,11 @@ class SlamConfig(_Section):
     loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
     loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
     loop_overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test
-    loop_correspondence_m: float = Field(1.0, gt=0.0)  # ICP correspondence distance for loops
+    loop_correspondence_m: float = Field(2.0, gt=0.0)  # first (coarsest) loop ICP distance
+    loop_icp_stages: int = Field(4, ge=1)  # coarse-to-fine stages, distance halved each
+    icp_coarse_correspondence_m: float = Field(1.0, gt=0.0)  # front end: first stage
     loop_cooldown_keyframes: int = Field(3, ge=0)  # keyframes between loop searches after one
+    log_grid_range_m: float = Field(30.0, gt=0.0)  # occupancy ray length for real logs
 
 
 class GapConfig(_Section):
@@ -121,8 +124,12 @@ class GapConfig(_Section):
 
 
 class GntConfig(_Section):
-    map_aware_primitives: bool = True
-    seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)
+    """Gap Navigation Tree (paper section III) and map-aware primitives."""
+
+    map_aware_primitives: bool = True  # relabel a leaf primitive once the map saw its hidden space
+    seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)  # seen share of the wedge
+    warmup_steps: int = Field(5, ge=0)  # is_complete() False before this many applies
+    wedge_spacing_m: float = Field(0.2, gt=0.0)  # sample spacing of occluded_wedge_points
 
 
 class PlanningConfig(_Section):

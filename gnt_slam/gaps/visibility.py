@@ -5,23 +5,26 @@ rho(theta) is the minimum range of the map points in each angular bin of width t
 falls. Its cyclic finite difference d rho[i] = rho[i+1] - rho[i] is thresholded at T; each
 crossing is a gap whose *tangent point* is the map point that gave the near side's minimum.
 
-Sides, in words. Stand on the robot and sweep the bearing anticlockwise (a left turn)::
+Sides, in words. The near surface casts a shadow away from the robot, and the shadow lies
+on the near surface's side of the tangent ray (the rays on the far side pass the tangent point
+and see far). Stand on the robot and sweep the bearing anticlockwise (a left turn)::
 
-    near-to-far (rho jumps up):   the near surface ends at the tangent point and the sweep
-                                  runs on into the space behind it, so the occluded region lies
-                                  to the LEFT of the tangent point as seen from the robot -> L.
-    far-to-near (rho jumps down): the sweep comes out of the space behind and lands on the near
-                                  surface, so the occluded region lies to the RIGHT -> R.
+    near-to-far (rho jumps up):   near surface clockwise of the tangent ray, far space
+                                  anticlockwise; the occluded region lies to the RIGHT -> R.
+    far-to-near (rho jumps down): far space clockwise, near surface anticlockwise of the
+                                  tangent ray; the occluded region lies to the LEFT -> L.
 
-E.g. driving up a corridor towards a corner that turns left: the corner's wall edge is seen
-on the left side of the heading; sweeping anticlockwise the near wall ends at the corner and
-the ray jumps into the side corridor: near-to-far, a gap with side L.
+E.g. driving up a corridor towards a corner where it turns left: the inner corner is ahead on
+the left; rays just right of it see through into the side corridor (far), rays just left of it
+hit the near wall. Anticlockwise that is far-to-near, a gap with side L, and the unseen side
+corridor does lie to the left of the corner.
 
-Two practical refinements, both documented in the config: short runs of empty bins between
+Three practical refinements (the first two in the config): short runs of empty bins between
 hits (holes in a sparse map, not unseen space) are filled with the larger neighbouring range,
 so a hole never creates a pair of gaps; and a jump whose chord between the near and far points
 is bridged by map points (a wall seen at a grazing angle, where consecutive bins legitimately
-differ by more than T) is no discontinuity of the surface and so no gap.
+differ by more than T) is no discontinuity of the surface and so no gap; and a run of
+same-direction jumps in adjacent bins (that wall sampled sparsely) counts once, at its far end.
 """
 
 from __future__ import annotations
@@ -98,6 +101,19 @@ def _fill_holes(rho_m: np.ndarray, hit: np.ndarray, max_len: int) -> np.ndarray:
     return out
 
 
+def _collapse_slopes(cand: np.ndarray, d_rho: np.ndarray, n: int) -> np.ndarray:
+    """A run of crossings in adjacent bins jumping the same way is one sloping surface (a wall
+    sampled sparsely at a grazing angle), not a staircase of occluders: keep one crossing per
+    run, the one whose near side is farthest (the surface's visible end). Rising runs keep
+    their last crossing, falling runs their first."""
+    if len(cand) == 0:
+        return cand
+    up = d_rho[cand] > 0.0
+    continues = ((np.roll(cand, 1) + 1) % n == cand) & (np.roll(up, 1) == up)  # from previous
+    ends = ~np.roll(continues, -1)
+    return cand[np.where(up, ends, ~continues)]
+
+
 class GapDetector:
     """``GapDetector(config.gaps, robot_radius_m).detect(T_map_robot, point_map)``."""
 
@@ -119,8 +135,8 @@ class GapDetector:
         self.last_visibility = vis
         n = len(vis.rho_m)
         d_rho = np.roll(vis.rho_m, -1) - vis.rho_m  # d rho[i] = rho[i+1] - rho[i], cyclic
-        cand = np.flatnonzero(np.abs(d_rho) > cfg.threshold_T_m)
-        up = d_rho[cand] > 0.0  # near-to-far anticlockwise -> L
+        cand = _collapse_slopes(np.flatnonzero(np.abs(d_rho) > cfg.threshold_T_m), d_rho, n)
+        up = d_rho[cand] > 0.0  # near-to-far anticlockwise -> R, far-to-near -> L
         near_bin = np.where(up, cand, (cand + 1) % n)
         far_bin = np.where(up, (cand + 1) % n, cand)
         ok = vis.point_index[near_bin] >= 0
@@ -181,7 +197,7 @@ class GapDetector:
             GapDetection(
                 tangent_xy=tangent_xy[i].copy(),
                 bearing_rad=float(bearing_rad[i]),
-                side=Side.L if up[i] else Side.R,
+                side=Side.R if up[i] else Side.L,
                 depth_m=float(depth_m[i]),
                 far_xy=far_xy[i].copy(),
                 passable=bool(width_m[i] > self.clearance_m),

@@ -175,11 +175,13 @@ def merge(graph: nx.DiGraph, event: GapEvent, gaps_by_id: dict[int, TrackedGap])
 
 
 def cyclic_run(kids: list[int], members: set[int]) -> list[int]:
-    """The members in cyclic sensor order, starting after the largest run of non-members."""
+    """The members in cyclic sensor order, starting after the largest run of non-members
+    (on a tie, the one that keeps the list order)."""
     idx = sorted(kids.index(m) for m in members)
     n = len(kids)
     gaps_after = [((idx[(j + 1) % len(idx)] - i) % n or n) for j, i in enumerate(idx)]
-    start = (gaps_after.index(max(gaps_after)) + 1) % len(idx)
+    largest = len(gaps_after) - 1 - gaps_after[::-1].index(max(gaps_after))
+    start = (largest + 1) % len(idx)
     return [kids[i] for i in idx[start:] + idx[:start]]
 
 

@@ -43,7 +43,7 @@ def point_at_arc_length(path_xy: np.ndarray, s_m: float) -> np.ndarray:
     """The point of a polyline at arc length s_m (clamped to its ends)."""
     seg_len = np.hypot(*np.diff(path_xy, axis=0).T)
     cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    return np.column_stack([np.interp(s_m, cum, path_xy[:, 0]), np.interp(s_m, cum, path_xy[:, 1])])[0]
+    return np.array([np.interp(s_m, cum, path_xy[:, 0]), np.interp(s_m, cum, path_xy[:, 1])])
 
 
 class PurePursuit:

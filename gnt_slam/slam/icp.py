@@ -103,7 +103,7 @@ def register_planar(
     source_xy: np.ndarray,
     target_xy: np.ndarray,
     T_init: np.ndarray,
-    max_correspondence_m: float,
+    max_correspondence_m: float | list[float],
     max_iterations: int = 50,
     target_normals_xy: np.ndarray | None = None,
     normal_neighbours: int = 10,
@@ -111,21 +111,24 @@ def register_planar(
     covariance_inflation: float = 1.0,
 ) -> IcpResult:
     """Point-to-plane ICP of ``source_xy`` (its own frame) onto ``target_xy``, seeded with
-    ``T_init`` = T_target_source; returns the planar result and its covariance."""
+    ``T_init`` = T_target_source; returns the planar result and its covariance.
+    ``max_correspondence_m`` may be a decreasing list (coarse-to-fine stages)."""
     source_xy = np.asarray(source_xy, dtype=float).reshape(-1, 2)
     target_xy = np.asarray(target_xy, dtype=float).reshape(-1, 2)
     if len(source_xy) < 3 or len(target_xy) < 3:
         return IcpResult(np.asarray(T_init, float).copy(), np.eye(3) * 1e6, 0.0, np.inf, 0)
     if target_normals_xy is None:
         target_normals_xy = planar_normals(target_xy, normal_neighbours)
-    result = _REG.registration_icp(
-        to_o3d(source_xy),
-        _cloud_with_normals(target_xy, target_normals_xy),
-        max_correspondence_m,
-        _as_4x4(T_init),
-        _REG.TransformationEstimationPointToPlane(),
-        _REG.ICPConvergenceCriteria(max_iteration=max_iterations),
-    )
+    source, target = to_o3d(source_xy), _cloud_with_normals(target_xy, target_normals_xy)
+    M = _as_4x4(T_init)
+    # coarse-to-fine: each stage starts from the previous one; the last distance is the strict one
+    for distance_m in np.atleast_1d(max_correspondence_m):
+        result = _REG.registration_icp(
+            source, target, float(distance_m), M,
+            _REG.TransformationEstimationPointToPlane(),
+            _REG.ICPConvergenceCriteria(max_iteration=max_iterations),
+        )
+        M = np.asarray(result.transformation)
     T = from_matrix(np.asarray(result.transformation))  # 6-DoF -> (x, y, yaw)
     pairs = np.asarray(result.correspondence_set, dtype=int).reshape(-1, 2)
     if len(pairs) < 3:

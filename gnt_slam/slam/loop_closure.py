@@ -84,7 +84,7 @@ class LoopVerifier:
             source_robot_xy,
             target_i_xy,
             T_i_j_guess,
-            cfg.loop_correspondence_m,
+            cfg.loop_correspondence_m * 0.5 ** np.arange(cfg.loop_icp_stages),
             cfg.icp_max_iterations,
             normal_neighbours=cfg.icp_normal_neighbours,
             sigma_floor_m=cfg.icp_sigma_floor_m,

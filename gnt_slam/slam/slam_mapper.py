@@ -87,8 +87,8 @@ class SlamMapper(KeyframeMapperBase):
                             T_i_j_guess: np.ndarray) -> IcpResult:
         i = len(self.keyframes) - 1
         target_xy = self._submap(range(max(0, i - self.config.submap_keyframes + 1), i + 1), i)
-        return self._icp(points_robot_xy, target_xy, T_i_j_guess,
-                         self.config.icp_max_correspondence_m)
+        stages_m = [self.config.icp_coarse_correspondence_m, self.config.icp_max_correspondence_m]
+        return self._icp(points_robot_xy, target_xy, T_i_j_guess, stages_m)
 
     def _icp(self, source_xy, target_xy, T_guess, max_corr_m) -> IcpResult:
         cfg = self.config

@@ -49,10 +49,14 @@ def wall_with_doors(a, b, doors, thickness_m=WALL_THICKNESS_M) -> list:
     return pieces
 
 
-def grid_plan(col_widths, row_heights, cells, doors, rng, start_cell=None) -> dict:
+def grid_plan(
+    col_widths, row_heights, cells, doors, rng, start_cell=None,
+    door_width_m: float | None = DOOR_WIDTH_M,
+) -> dict:
     """World document for rooms on a grid.
 
-    cells: set of (row, col) rooms; doors: set of frozenset({cell_a, cell_b}) of adjacent rooms.
+    cells: set of (row, col) rooms; doors: set of frozenset({cell_a, cell_b}) of adjacent rooms;
+    door_width_m=None removes the whole wall between door-joined cells (maze corridors).
     """
     xs = np.concatenate([[0.0], np.cumsum(col_widths)])
     ys = np.concatenate([[0.0], np.cumsum(row_heights)])
@@ -69,14 +73,16 @@ def grid_plan(col_widths, row_heights, cells, doors, rng, start_cell=None) -> di
             else:  # horizontal wall at y = ys[r + 1]
                 a, b = (xs[c], ys[r + 1]), (xs[c + 1], ys[r + 1])
             gaps = []
+            if frozenset({(r, c), other}) in doors and door_width_m is None:
+                continue  # fully open: no wall between the two cells
             if frozenset({(r, c), other}) in doors:
                 axis = 1 if dc else 0
                 lo, hi = sorted((a[axis], b[axis]))
-                s = rng.uniform(lo + DOOR_MARGIN_M, hi - DOOR_MARGIN_M - DOOR_WIDTH_M)
-                gaps.append((s, s + DOOR_WIDTH_M))
+                s = rng.uniform(lo + DOOR_MARGIN_M, hi - DOOR_MARGIN_M - door_width_m)
+                gaps.append((s, s + door_width_m))
             obstacles.extend(_ring(p) for p in wall_with_doors(a, b, gaps))
     r0, c0 = start_cell if start_cell is not None else min(cells)
-    start = [0.5 * (xs[c0] + xs[c0 + 1]), 0.5 * (ys[r0] + ys[r0 + 1]), 0.0]
+    start = [float(0.5 * (xs[c0] + xs[c0 + 1])), float(0.5 * (ys[r0] + ys[r0 + 1])), 0.0]
     return {"boundary": _ring(building), "obstacles": obstacles, "start": start}
 
 

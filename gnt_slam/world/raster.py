@@ -74,7 +74,8 @@ def free_cells_geometry(free_up: np.ndarray, origin_xy: np.ndarray, res: float):
     x0 = origin_xy[0] + starts * res
     x1 = origin_xy[0] + ends * res
     y0 = origin_xy[1] + rows_s * res
-    boxes = shapely.box(x0, y0, x1, y0 + res)
+    y1 = origin_xy[1] + (rows_s + 1) * res  # same float as the next row's y0: exact union
+    boxes = shapely.box(x0, y0, x1, y1)
     return shapely.union_all(boxes)
 
 

@@ -1,0 +1,122 @@
+"""Coverage: the fraction of the reachable free area of the TRUE world that the TRUE laser saw.
+
+Definition (DESIGN.md): rasterise the true world (0.05 m, or a raster world's own resolution;
+walls by the any-pixel rule); the reachable free cells are the free cells 4-connected to the
+start cell (scipy.ndimage.label); a cell is covered once, from a true pose of the trajectory,
+its centre was within max range and the field of view and had a clear line of sight.
+
+Line of sight is evaluated with a fan of noise-free rays dense enough that neighbouring rays are
+at most a quarter cell apart at max range (n >= 4 fov r_max / res); a cell at bearing phi and
+distance d is visible when d <= r(phi), with r(phi) linearly interpolated between rays. Each
+update touches only the cells inside the sensor's range box, so it is cheap and incremental;
+:func:`coverage_from_trajectory` runs the same update over a list of poses, so incremental and
+batch coverage agree exactly.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy import ndimage
+
+from gnt_slam.config import LaserConfig
+from gnt_slam.geometry import wrap_angle
+from gnt_slam.sim.raycast import raycast
+from gnt_slam.world.model import World
+
+log = logging.getLogger(__name__)
+
+RAY_OVERSAMPLING = 4.0  # rays per cell width of arc at max range
+DEFAULT_RESOLUTION_M = 0.05
+
+
+class CoverageTracker:
+    """CoverageTracker(world, laser_config, resolution_m).update(T_world_robot) -> coverage."""
+
+    def __init__(self, world: World, laser: LaserConfig, resolution_m: float | None = None):
+        if resolution_m is None:
+            resolution_m = world.raster.resolution_m if world.raster else DEFAULT_RESOLUTION_M
+        self.world = world
+        self.laser = laser
+        self.resolution_m = float(resolution_m)
+        occupied, self.origin_xy = world.occupancy_raster(self.resolution_m)
+        self.reachable = reachable_cells(occupied, self.origin_xy, self.resolution_m, world.start)
+        self.n_reachable = int(self.reachable.sum())
+        self.covered = np.zeros_like(self.reachable)
+        self.n_covered = 0
+        full = np.isclose(laser.fov_rad, 2 * np.pi)
+        n_rays = int(np.ceil(RAY_OVERSAMPLING * laser.fov_rad * laser.max_range_m / resolution_m))
+        half = 0.5 * laser.fov_rad
+        self.ray_angles_rad = np.linspace(-half, half, n_rays + 1, endpoint=not full)
+        self._full_circle = bool(full)
+
+    @property
+    def coverage(self) -> float:
+        return self.n_covered / self.n_reachable if self.n_reachable else 0.0
+
+    def update(self, T_world_robot: np.ndarray) -> float:
+        """Mark the reachable cells visible from this true pose; returns the coverage."""
+        T = np.asarray(T_world_robot, dtype=float)
+        rows, cols = self._cells_in_range(T)
+        if rows.size:
+            seen = self._visible(T, rows, cols)
+            r, c = rows[seen], cols[seen]
+            new = ~self.covered[r, c]
+            self.covered[r[new], c[new]] = True
+            self.n_covered += int(new.sum())
+        return self.coverage
+
+    def _cells_in_range(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Reachable, not yet covered cells in the max-range box around the pose."""
+        res, R = self.resolution_m, self.laser.max_range_m
+        H, W = self.reachable.shape
+        lo = np.floor((T[:2] - R - self.origin_xy) / res).astype(int)
+        hi = np.ceil((T[:2] + R - self.origin_xy) / res).astype(int)
+        c0, r0 = np.maximum(lo, 0)
+        c1, r1 = np.minimum(hi + 1, [W, H])
+        if c0 >= c1 or r0 >= r1:
+            return np.zeros(0, int), np.zeros(0, int)
+        window = self.reachable[r0:r1, c0:c1] & ~self.covered[r0:r1, c0:c1]
+        rows, cols = np.nonzero(window)
+        return rows + r0, cols + c0
+
+    def _visible(self, T: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        res = self.resolution_m
+        dx = self.origin_xy[0] + (cols + 0.5) * res - T[0]
+        dy = self.origin_xy[1] + (rows + 0.5) * res - T[1]
+        d = np.hypot(dx, dy)
+        bearing = wrap_angle(np.arctan2(dy, dx) - T[2])  # robot-frame bearing of the cell centre
+        candidate = d <= self.laser.max_range_m
+        if not self._full_circle:
+            candidate &= np.abs(bearing) <= 0.5 * self.laser.fov_rad
+        if not candidate.any():
+            return candidate
+        ranges = raycast(T[:2], self.ray_angles_rad + T[2], self.world.segments_xy,
+                         self.laser.max_range_m)
+        angles = self.ray_angles_rad
+        period = 2 * np.pi if self._full_circle else None
+        r_at = np.interp(bearing[candidate], angles, ranges, period=period)
+        candidate[candidate] = d[candidate] <= r_at  # clear line of sight to the centre
+        return candidate
+
+
+def reachable_cells(occupied, origin_xy, resolution_m, start) -> np.ndarray:
+    """Free cells 4-connected to the start's cell (the nearest free cell if it is a wall)."""
+    free = ~occupied
+    labels, _ = ndimage.label(free)  # default structure: 4-connectivity
+    ij = np.floor((np.asarray(start[:2]) - origin_xy) / resolution_m).astype(int)
+    col, row = np.clip(ij, 0, [free.shape[1] - 1, free.shape[0] - 1])
+    if not free[row, col]:
+        free_rows, free_cols = np.nonzero(free)
+        k = np.argmin((free_rows - row) ** 2 + (free_cols - col) ** 2)
+        row, col = free_rows[k], free_cols[k]
+    return labels == labels[row, col]
+
+
+def coverage_from_trajectory(
+    world: World, laser: LaserConfig, poses_world: np.ndarray, resolution_m: float | None = None
+) -> np.ndarray:
+    """(K,) coverage after each true pose of a trajectory (same update as the incremental one)."""
+    tracker = CoverageTracker(world, laser, resolution_m)
+    return np.array([tracker.update(T) for T in np.asarray(poses_world, dtype=float)])

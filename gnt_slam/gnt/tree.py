@@ -1,0 +1,287 @@
+"""The Gap Navigation Tree (Murphy & Newman ICRA 2008, section III) with journal and repair.
+
+One control step: the tracker's events are applied in order (each one journalled, each one
+checked), the root is checked against the tracker's confirmed gaps, a broken tree is repaired,
+and map-aware primitives relabel visible leaves whose hidden space the map has already seen.
+
+Primitive or not:
+- the gaps of the first observation (the first step with confirmed gaps) are non-primitive;
+- an appearing gap is primitive when the map says the space it hides has been seen
+  (``seen_fraction(gap) >= config.seen_fraction_primitive``); with no map (``seen_fraction``
+  None) it is primitive, as with the paper's ideal sensor;
+- a split leaf's children inherit its flag; a non-leaf's children come back unchanged;
+- with ``config.map_aware_primitives`` a non-primitive visible leaf is relabelled primitive
+  once the map has seen its hidden space (hidden leaves under a merged node have no current
+  geometry and keep their flag until they return to the root).
+
+``is_complete()`` means every leaf is primitive (after ``config.warmup_steps`` applies, since
+the tracker confirms gaps only after its persistence count). ``next_target()`` may also be None
+while the tree is incomplete, when no non-primitive target is currently chaseable (all
+skipped, unpassable or unreachable); ``non_primitive_leaves()`` tells the two apart.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable, Iterable
+
+import networkx as nx
+
+from gnt_slam.config import GntConfig
+from gnt_slam.errors import GntSlamError
+from gnt_slam.gaps.types import EventKind, GapEvent, TrackedGap
+from gnt_slam.gnt import operations as ops
+from gnt_slam.gnt.journal import Journal, JournalEntry, children_of, tree_state, write_states
+from gnt_slam.gnt.operations import ROOT, TreeInconsistency, leaves_of, node_attrs
+from gnt_slam.gnt.repair import reconcile, reorder_root, root_matches, structure_problems
+
+log = logging.getLogger(__name__)
+
+SeenFraction = Callable[[TrackedGap], float]
+
+
+class TreeError(GntSlamError):
+    """A caller asked the tree for something impossible (e.g. rolling back too far)."""
+
+
+class GapNavigationTree:
+    def __init__(self, config: GntConfig | None = None) -> None:
+        self.config = config if config is not None else GntConfig()
+        self.graph: nx.DiGraph = ops.new_tree()
+        self._journal = Journal()
+        self.repairs = 0
+        self.event_log: list[dict] = []
+        self.applies = 0
+        self.initialised = False
+        self.target: int | None = None
+        self._gaps_by_id: dict[int, TrackedGap] = {}
+
+    # --- one control step -------------------------------------------------------------------
+
+    def apply(
+        self,
+        step: int,
+        events: Iterable[GapEvent],
+        gaps: list[TrackedGap],
+        seen_fraction: SeenFraction | None = None,
+    ) -> None:
+        """Apply one step's events; ``gaps`` are the tracker's confirmed gaps in cyclic order."""
+        self.applies += 1
+        gaps = list(gaps)
+        self._gaps_by_id = {g.id: g for g in gaps}
+        events = list(events)
+        if not self.initialised:
+            self._first_observation(step, events, gaps)
+        else:
+            problems = [p for ev in events if (p := self._apply_event(ev, gaps, seen_fraction))]
+            self._check_root(step, gaps, problems, seen_fraction)
+        if self.config.map_aware_primitives and seen_fraction is not None:
+            self._relabel_seen(step, seen_fraction)
+
+    def _first_observation(self, step: int, events: list[GapEvent], gaps: list[TrackedGap]):
+        note = "taken in by the first observation" if gaps else "before the first observation"
+        for ev in events:
+            self.event_log.append({**ev.to_json(), "applied": False, "problem": note})
+        if not gaps:
+            return
+
+        def build() -> None:
+            for g in gaps:
+                self.graph.add_node(g.id, **node_attrs(g.id, False, g.side.value, "first", step))
+            ops.set_children(self.graph, ROOT, [g.id for g in gaps])
+
+        self._op(step, "init", tuple(g.id for g in gaps), build)
+        self.initialised = True
+        self.event_log.append({"step": step, "kind": "first_observation", "after": _ids(gaps)})
+
+    def _apply_event(
+        self, event: GapEvent, gaps: list[TrackedGap], seen_fraction: SeenFraction | None
+    ) -> str | None:
+        """Apply one event; on an inconsistency the tree stays as it was and the problem text
+        is returned."""
+        by_id, order = self._gaps_by_id, _ids(gaps)
+        actions = {
+            EventKind.APPEAR: lambda: ops.appear(
+                self.graph, event, by_id, order, self._appear_classifier(seen_fraction)
+            ),
+            EventKind.DISAPPEAR: lambda: ops.disappear(self.graph, event),
+            EventKind.SPLIT: lambda: ops.split(self.graph, event, by_id),
+            EventKind.MERGE: lambda: ops.merge(self.graph, event, by_id),
+        }
+        ids = tuple(event.before) + tuple(event.after)
+        try:
+            self._op(event.step, event.kind.value, ids, actions[event.kind])
+        except TreeInconsistency as err:
+            self.event_log.append({**event.to_json(), "applied": False, "problem": str(err)})
+            return str(err)
+        self.event_log.append({**event.to_json(), "applied": True})
+        return None
+
+    def _check_root(
+        self,
+        step: int,
+        gaps: list[TrackedGap],
+        problems: list[str],
+        seen_fraction: SeenFraction | None,
+    ) -> None:
+        same_set, same_order = root_matches(self.graph, _ids(gaps))
+        if not same_set:
+            problems.append(f"root children {children_of(self.graph, ROOT)} != tracked "
+                            f"{_ids(gaps)}")
+        if problems:
+            self._repair(step, gaps, problems, seen_fraction)
+        elif not same_order:
+            ids = _ids(gaps)
+            self._op(step, "reorder", tuple(ids), lambda: reorder_root(self.graph, ids))
+
+    def _repair(self, step, gaps, problems, seen_fraction) -> None:
+        """The tree is at its last consistent state; re-derive the root from the tracker."""
+        def classify(gap: TrackedGap) -> bool:
+            return seen_fraction is not None and self._seen(seen_fraction, gap)
+
+        summary: dict = {}
+        self._op(step, "repair", tuple(_ids(gaps)),
+                 lambda: summary.update(reconcile(self.graph, gaps, step, classify)))
+        self.repairs += 1
+        log.warning("GNT repair %d at step %d: %s -> %s", self.repairs, step, problems, summary)
+        self.event_log.append({"step": step, "kind": "repair", "problems": problems, **summary})
+
+    def _relabel_seen(self, step: int, seen_fraction: SeenFraction) -> None:
+        """Map-aware primitives: a visible non-primitive leaf whose hidden space is seen."""
+        for gap_id in children_of(self.graph, ROOT):
+            node = self.graph.nodes[gap_id]
+            gap = self._gaps_by_id.get(gap_id)
+            if node["primitive"] or self.graph.out_degree(gap_id) or gap is None:
+                continue
+            fraction = _finite(seen_fraction(gap))
+            if fraction >= self.config.seen_fraction_primitive:
+                self._op(step, "relabel", (gap_id,), lambda n=node: n.update(
+                    primitive=True, relabelled=True))
+                self.event_log.append({"step": step, "kind": "relabel", "before": [gap_id],
+                                       "after": [gap_id], "seen_fraction": fraction})
+
+    def _appear_classifier(self, seen_fraction: SeenFraction | None):
+        def classify(gap: TrackedGap | None) -> bool:
+            if seen_fraction is None or gap is None:
+                return True  # the paper's ideal sensor: an appearing gap hides seen space
+            return self._seen(seen_fraction, gap)
+
+        return classify
+
+    def _seen(self, seen_fraction: SeenFraction, gap: TrackedGap) -> bool:
+        return _finite(seen_fraction(gap)) >= self.config.seen_fraction_primitive
+
+    def _op(self, step: int, op: str, gap_ids: tuple, action: Callable[[], object]) -> None:
+        """Run one operation, journal what it changed; undo it if it breaks the structure."""
+        before = tree_state(self.graph)
+        try:
+            action()
+            problems = structure_problems(self.graph)
+            if problems:
+                raise TreeInconsistency(f"{op}: {problems}")
+        except TreeInconsistency:
+            write_states(self.graph, {n: before.get(n) for n in tree_state(self.graph) | before})
+            raise
+        self._journal.record(step, op, gap_ids, before, tree_state(self.graph))
+
+    # --- exploration ------------------------------------------------------------------------
+
+    def next_target(
+        self, cost: Callable[[TrackedGap], float], skip: Iterable[int] = frozenset()
+    ) -> int | None:
+        """Gap id to chase: the cheapest visible non-primitive leaf; failing that, the cheapest
+        visible gap with non-primitive leaves under it (chasing it makes it split and brings
+        them back). Unpassable, skipped and unreachable (inf cost) gaps are left out."""
+        skip = set(skip)
+        leaf_tier, inner_tier = [], []
+        for rank, gap_id in enumerate(children_of(self.graph, ROOT)):
+            gap = self._gaps_by_id.get(gap_id)
+            if gap is None or not gap.passable or gap_id in skip:
+                continue
+            pending = [x for x in leaves_of(self.graph, gap_id) if not self._primitive(x)]
+            if not pending:
+                continue
+            tier = inner_tier if self.graph.out_degree(gap_id) else leaf_tier
+            tier.append((float(cost(gap)), rank, gap_id))
+        for tier in (leaf_tier, inner_tier):
+            reachable = [c for c in tier if math.isfinite(c[0])]
+            if reachable:
+                self.target = min(reachable)[2]
+                return self.target
+        self.target = None
+        return None
+
+    def is_complete(self) -> bool:
+        """Every leaf is primitive (and the tracker has had its warm-up steps)."""
+        return self.applies >= self.config.warmup_steps and not self.non_primitive_leaves()
+
+    def non_primitive_leaves(self) -> list[int]:
+        return [n for n in leaves_of(self.graph, ROOT) if not self._primitive(n)]
+
+    def _primitive(self, node) -> bool:
+        return bool(self.graph.nodes[node]["primitive"])
+
+    # --- journal ------------------------------------------------------------------------------
+
+    @property
+    def journal(self) -> list[JournalEntry]:
+        return list(self._journal.entries)
+
+    def rollback(self, n: int) -> None:
+        """Undo the newest ``n`` journal entries, restoring the exact earlier tree."""
+        if not 0 <= n <= len(self._journal):
+            raise TreeError(f"cannot roll back {n} entries of a journal of {len(self._journal)}")
+        undone = self._journal.undo(self.graph, n)
+        if any(e.op == "init" for e in undone):
+            self.initialised = False
+
+    def rollback_to(self, length: int) -> None:
+        """Undo entries until the journal has ``length`` entries."""
+        self.rollback(len(self._journal) - length)
+
+    # --- output -------------------------------------------------------------------------------
+
+    def visible_ids(self) -> list[int]:
+        return children_of(self.graph, ROOT)
+
+    @property
+    def n_nodes(self) -> int:
+        """Gap nodes in the tree (the root not counted)."""
+        return self.graph.number_of_nodes() - 1
+
+    def signature(self) -> dict:
+        """Every node's attributes and ordered children: equal iff the trees are equal."""
+        return tree_state(self.graph)
+
+    def to_node_link(self) -> dict:
+        """networkx node-link data of the tree, nodes in pre-order and edges in child order, so
+        equal trees give equal dicts."""
+        canonical = nx.DiGraph()
+        for n in _preorder(self.graph):
+            canonical.add_node(n, **{k: _jsonable(v) for k, v in self.graph.nodes[n].items()})
+        for n in canonical.nodes:
+            canonical.add_edges_from((n, k) for k in children_of(self.graph, n))
+        return nx.node_link_data(canonical, edges="edges")
+
+
+def _preorder(graph: nx.DiGraph) -> list:
+    order, stack = [], [ROOT]
+    while stack:
+        n = stack.pop()
+        order.append(n)
+        stack.extend(reversed(children_of(graph, n)))
+    return order
+
+
+def _jsonable(value):
+    return list(value) if isinstance(value, tuple) else value
+
+
+def _finite(value: float) -> float:
+    value = float(value)
+    return value if math.isfinite(value) else 0.0
+
+
+def _ids(gaps: list[TrackedGap]) -> list[int]:
+    return [g.id for g in gaps]

@@ -1,0 +1,133 @@
+"""CARMEN laser logs (.clf): FLASER, ROBOTLASER1 and ODOM messages.
+
+Layouts (CARMEN logger):
+  FLASER n r_1..r_n x y theta odom_x odom_y odom_theta ipc_timestamp host logger_timestamp
+  ROBOTLASER1 type start_angle fov resolution max_range accuracy remission_mode
+              n r_1..r_n m rem_1..rem_m laser_x laser_y laser_theta robot_x robot_y robot_theta
+              tv rv forward_safety side_safety turn_axis ipc_timestamp host logger_timestamp
+  ODOM x y theta tv rv accel ipc_timestamp host logger_timestamp
+Lines starting with ``#`` and other message types (PARAM, SYNC, RAWLASER...) are skipped.
+
+Each scan carries the odometry pose of the laser at its time: FLASER's ``odom_*`` fields (the
+laser sits at the robot origin in FLASER logs), ROBOTLASER1's ``laser_*`` pose (odometry frame).
+FLASER has no angular layout of its own: beam i points at ``start_angle + i * fov / (n - 1)``,
+by default -pi/2 and pi (configurable per log).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gnt_slam.errors import LogFormatError
+from gnt_slam.scan import LaserScan
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class LaserLayout:
+    """Angular layout of FLASER beams and the value meaning "no return"."""
+
+    fov_rad: float = math.pi
+    start_angle_rad: float = -math.pi / 2
+    max_range_m: float = 81.9  # readings at or beyond this are "no return" (81.91 in SICK logs)
+
+    def angles(self, n: int) -> np.ndarray:
+        return self.start_angle_rad + np.arange(n) * (self.fov_rad / max(n - 1, 1))
+
+
+@dataclass(frozen=True)
+class LogScan:
+    """One laser reading: the scan (stamped with ipc_timestamp) and the odometry pose."""
+
+    scan: LaserScan
+    T_odom_robot: np.ndarray
+    line: int
+
+
+@dataclass
+class CarmenLog:
+    path: Path
+    scans: list[LogScan] = field(default_factory=list)
+    odometry: list[tuple[float, np.ndarray]] = field(default_factory=list)  # ODOM (t, pose)
+    skipped: dict[str, int] = field(default_factory=dict)  # other message types, counted
+
+    @property
+    def stamps_s(self) -> np.ndarray:
+        return np.array([s.scan.stamp_s for s in self.scans])
+
+    @property
+    def odometry_poses(self) -> np.ndarray:
+        return np.array([s.T_odom_robot for s in self.scans]).reshape(-1, 3)
+
+
+def _floats(tok: list[str], a: int, b: int) -> np.ndarray:
+    if b > len(tok):
+        raise ValueError(f"expected at least {b} fields, found {len(tok)}")
+    return np.array(tok[a:b], dtype=float)
+
+
+def _parse_flaser(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
+    n = int(tok[1])
+    ranges_m = _floats(tok, 2, 2 + n)
+    rest = _floats(tok, 2 + n, 2 + n + 7)  # x y theta odom_x odom_y odom_theta ipc_timestamp
+    scan = LaserScan(ranges_m, layout.angles(n), layout.max_range_m, float(rest[6]))
+    return LogScan(scan, rest[3:6].copy(), line)
+
+
+def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
+    start, fov, _res, max_range = (float(v) for v in tok[2:6])
+    n = int(tok[8])
+    ranges_m = _floats(tok, 9, 9 + n)
+    m = int(tok[9 + n])
+    k = 10 + n + m
+    rest = _floats(tok, k, k + 12)  # laser pose, robot pose, tv rv fwd side turn, ipc_timestamp
+    angles = start + np.arange(n) * (fov / max(n - 1, 1))
+    max_range_m = min(max_range, layout.max_range_m) if max_range > 0 else layout.max_range_m
+    scan = LaserScan(ranges_m, angles, max_range_m, float(rest[11]))
+    return LogScan(scan, rest[0:3].copy(), line)
+
+
+def _parse_odom(tok: list[str]) -> tuple[float, np.ndarray]:
+    v = _floats(tok, 1, 8)
+    return float(v[6]), v[0:3].copy()
+
+
+def read_carmen(path: str | Path, layout: LaserLayout | None = None,
+                max_scans: int | None = None) -> CarmenLog:
+    """Parse a CARMEN log; a malformed FLASER/ROBOTLASER1/ODOM line raises LogFormatError with
+    the file and line number."""
+    path = Path(path)
+    layout = layout or LaserLayout()
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise LogFormatError(f"cannot read log ({err.strerror})", path) from None
+    out = CarmenLog(path)
+    parsers = {"FLASER": _parse_flaser, "ROBOTLASER1": _parse_robotlaser1}
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        tok = raw.split()
+        if not tok or tok[0].startswith("#"):
+            continue
+        kind = tok[0]
+        try:
+            if kind in parsers:
+                out.scans.append(parsers[kind](tok, layout, lineno))
+            elif kind == "ODOM":
+                out.odometry.append(_parse_odom(tok))
+            else:
+                out.skipped[kind] = out.skipped.get(kind, 0) + 1
+        except (ValueError, IndexError) as err:
+            raise LogFormatError(f"malformed {kind} line ({err})", path, lineno) from None
+        if max_scans is not None and len(out.scans) >= max_scans:
+            break
+    if not out.scans:
+        raise LogFormatError("no FLASER or ROBOTLASER1 scans in log", path)
+    log.info("%s: %d scans, %d ODOM, skipped %s", path.name, len(out.scans), len(out.odometry),
+             out.skipped)
+    return out

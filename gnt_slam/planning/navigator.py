@@ -1,0 +1,177 @@
+"""Navigator: goal -> path on the inflated grid -> pure pursuit, with replanning, stuck
+detection and an explore_lite-style blacklist of goals that could not be reached.
+
+Dijkstra runs only on replans (new grid, goal moved, robot off the path); every other control
+step is a path projection and a pure-pursuit command.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+
+from gnt_slam.config import PlanningConfig, RobotConfig
+from gnt_slam.planning.controller import PurePursuit, project_on_path
+from gnt_slam.planning.occupancy import OccupancyGrid
+from gnt_slam.planning.paths import DistanceField, grid_graph, simplify_path
+
+log = logging.getLogger(__name__)
+
+
+class NavStatus(StrEnum):
+    IDLE = "idle"  # no goal
+    MOVING = "moving"
+    REACHED = "reached"  # within goal tolerance (the goal is kept until set/cancelled)
+    UNREACHABLE = "unreachable"  # no path: goal blacklisted and dropped
+    STUCK = "stuck"  # no progress for stuck_time_s: goal blacklisted and dropped
+
+
+@dataclass(frozen=True)
+class NavCommand:
+    v_mps: float
+    omega_radps: float
+    status: NavStatus
+
+
+class Navigator:
+    def __init__(self, planning_config: PlanningConfig, robot_config: RobotConfig):
+        self.config = planning_config
+        self.controller = PurePursuit(planning_config, robot_config)
+        self.goal_xy: np.ndarray | None = None
+        self.path_xy: np.ndarray | None = None  # simplified path being followed (map frame)
+        self.replans = 0
+        self._blacklist: list[np.ndarray] = []
+        self._path_grid: OccupancyGrid | None = None
+        self._graph_grid: OccupancyGrid | None = None
+        self._graph = None
+        self._field: DistanceField | None = None
+        self._best_remaining_m = np.inf
+        self._since_progress_s = 0.0
+
+    # --- goals and blacklist -----------------------------------------------------------------
+
+    def set_goal(self, goal_xy) -> None:
+        """Set the goal; a shift under replan_goal_shift_m keeps the current goal and path."""
+        goal_xy = np.asarray(goal_xy, dtype=float).reshape(2)
+        if self.goal_xy is not None and (
+            np.hypot(*(goal_xy - self.goal_xy)) <= self.config.replan_goal_shift_m
+        ):
+            return
+        self.goal_xy = goal_xy
+        self.path_xy = None
+        self._best_remaining_m = np.inf
+        self._since_progress_s = 0.0
+
+    def cancel(self) -> None:
+        self.goal_xy = None
+        self.path_xy = None
+
+    def blacklist(self, xy) -> None:
+        self._blacklist.append(np.asarray(xy, dtype=float).reshape(2))
+        log.info("blacklisted goal (%.2f, %.2f)", *self._blacklist[-1])
+
+    def is_blacklisted(self, xy) -> bool:
+        if not self._blacklist:
+            return False
+        d = np.hypot(*(np.array(self._blacklist) - np.asarray(xy, dtype=float).reshape(2)).T)
+        return bool((d <= self.config.blacklist_radius_m).any())
+
+    @property
+    def blacklisted_xy(self) -> np.ndarray:
+        return np.array(self._blacklist).reshape(-1, 2)
+
+    # --- distance field ----------------------------------------------------------------------
+
+    def distance_field(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> DistanceField:
+        """Dijkstra from the robot (cached per grid snapshot and start cell)."""
+        start_xy = np.asarray(T_map_robot, dtype=float)[:2]
+        if self._graph_grid is not grid:
+            self._graph = grid_graph(grid, self.config)
+            self._graph_grid = grid
+            self._field = None
+        field = self._field
+        same_cell = field is not None and np.array_equal(
+            grid.world_to_cell(start_xy)[0], grid.world_to_cell(field.start_xy)[0])
+        if not same_cell:
+            field = DistanceField(grid, self.config, start_xy, self._graph)
+            self._field = field
+        return field
+
+    def path_cost_from(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> Callable:
+        """xy -> path length [m] from the robot (inf if unreachable); targets in unknown or
+        inflated cells are snapped as goals are (snap distance added). One Dijkstra, reused."""
+        field = self.distance_field(T_map_robot, grid)
+        radius_m = self.config.goal_snap_radius_m
+
+        def cost(xy) -> float:
+            xy = np.asarray(xy, dtype=float).reshape(2)
+            cell = field.snap_goal(xy, radius_m)
+            if cell is None:
+                return float("inf")
+            snap_m = float(np.hypot(*(grid.cell_to_world(cell)[0] - xy)))
+            return float(field.length_m[cell[0], cell[1]]) + snap_m
+
+        return cost
+
+    # --- control step ------------------------------------------------------------------------
+
+    def step(self, T_map_robot: np.ndarray, grid: OccupancyGrid, dt_s: float) -> NavCommand:
+        """One control step: replan if needed, check progress, pure pursuit."""
+        T_map_robot = np.asarray(T_map_robot, dtype=float)
+        if self.goal_xy is None:
+            return NavCommand(0.0, 0.0, NavStatus.IDLE)
+        if self.is_blacklisted(self.goal_xy):
+            self.cancel()
+            return NavCommand(0.0, 0.0, NavStatus.UNREACHABLE)
+        if np.hypot(*(self.goal_xy - T_map_robot[:2])) <= self.config.goal_tolerance_m:
+            return NavCommand(0.0, 0.0, NavStatus.REACHED)
+        # replan on a new grid, a new goal, or when the robot left the path
+        if self._needs_replan(T_map_robot, grid) and not self._replan(T_map_robot, grid):
+            return self._give_up(NavStatus.UNREACHABLE)
+        progress = project_on_path(self.path_xy, T_map_robot[:2])
+        to_go_m = progress.remaining_m + progress.distance_to_path_m
+        if to_go_m <= self.config.goal_tolerance_m:  # reached the snapped goal
+            return NavCommand(0.0, 0.0, NavStatus.REACHED)
+        if self._no_progress(to_go_m, dt_s):
+            return self._give_up(NavStatus.STUCK)
+        v_mps, omega_radps = self.controller.command(T_map_robot, self.path_xy)
+        return NavCommand(v_mps, omega_radps, NavStatus.MOVING)
+
+    def _needs_replan(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
+        if self.path_xy is None or self._path_grid is not grid:
+            return True
+        off_m = project_on_path(self.path_xy, T_map_robot[:2]).distance_to_path_m
+        return off_m > self.config.off_path_m
+
+    def _replan(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
+        self.replans += 1
+        field = self.distance_field(T_map_robot, grid)
+        goal_rc = field.snap_goal(self.goal_xy, self.config.goal_snap_radius_m)
+        if goal_rc is None:
+            log.debug("goal (%.2f, %.2f) unreachable", *self.goal_xy)
+            return False
+        path_xy = field.path_to_cell(goal_rc)
+        self.path_xy = simplify_path(path_xy, grid, self.config)
+        self._path_grid = grid
+        remaining_m = project_on_path(self.path_xy, T_map_robot[:2]).remaining_m
+        if remaining_m > self._best_remaining_m:  # a longer way round: measure from it
+            self._best_remaining_m = remaining_m
+        return True
+
+    def _no_progress(self, to_go_m: float, dt_s: float) -> bool:
+        """True after stuck_time_s without getting progress_epsilon_m closer along the path."""
+        if to_go_m < self._best_remaining_m - self.config.progress_epsilon_m:
+            self._best_remaining_m = to_go_m
+            self._since_progress_s = 0.0
+            return False
+        self._since_progress_s += dt_s
+        return self._since_progress_s >= self.config.stuck_time_s
+
+    def _give_up(self, status: NavStatus) -> NavCommand:
+        self.blacklist(self.goal_xy)
+        self.cancel()
+        return NavCommand(0.0, 0.0, status)

@@ -1,0 +1,72 @@
+"""SLAM figures: point maps with trajectories, the pose graph by edge kind, odometry vs SLAM."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from gnt_slam.slam.base import EdgeKind, GraphEdge  # noqa: E402
+
+MAP_POINT_COLOUR = "0.15"
+MAP_POINT_SIZE = 0.3
+TRAJECTORY_COLOUR = "tab:blue"
+EDGE_COLOURS = {EdgeKind.ICP: "tab:green", EdgeKind.ODOMETRY: "tab:orange",
+                EdgeKind.LOOP: "tab:red"}
+EDGE_WIDTHS = {EdgeKind.ICP: 0.6, EdgeKind.ODOMETRY: 0.8, EdgeKind.LOOP: 1.2}
+
+
+def draw_point_map_on_axes(ax, points_map_xy: np.ndarray, poses_map: np.ndarray | None = None,
+                           title: str | None = None) -> list:
+    """Map points and (optionally) the trajectory; equal aspect. Returns the artists."""
+    artists = [ax.scatter(points_map_xy[:, 0], points_map_xy[:, 1], s=MAP_POINT_SIZE,
+                          c=MAP_POINT_COLOUR, marker=".", linewidths=0)]
+    if poses_map is not None and len(poses_map):
+        artists += ax.plot(poses_map[:, 0], poses_map[:, 1], color=TRAJECTORY_COLOUR, lw=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if title:
+        ax.set_title(title)
+    return artists
+
+
+def draw_pose_graph_on_axes(ax, poses_map: np.ndarray, edges: list[GraphEdge]) -> list:
+    """Graph edges coloured by kind (ICP, odometry, loop) and the keyframe poses."""
+    artists = []
+    for kind, colour in EDGE_COLOURS.items():
+        sel = [e for e in edges if e.kind == kind]
+        if not sel:
+            continue
+        ij = np.array([[e.i, e.j] for e in sel])
+        xs = np.stack([poses_map[ij[:, 0], 0], poses_map[ij[:, 1], 0]])
+        ys = np.stack([poses_map[ij[:, 0], 1], poses_map[ij[:, 1], 1]])
+        lines = ax.plot(xs, ys, color=colour, lw=EDGE_WIDTHS[kind])
+        lines[0].set_label(f"{kind.value} ({len(sel)})")
+        artists += lines
+    artists.append(ax.scatter(poses_map[:, 0], poses_map[:, 1], s=2, c="k", zorder=3))
+    ax.set_aspect("equal")
+    ax.legend(loc="best", fontsize=7)
+    return artists
+
+
+def save_map_comparison(path: str | Path, odom_points_xy: np.ndarray, odom_poses: np.ndarray,
+                        slam_points_xy: np.ndarray, slam_poses: np.ndarray,
+                        slam_edges: list[GraphEdge] | None = None, dpi: int = 150) -> Path:
+    """Odometry map and SLAM map side by side (plus the pose graph if edges are given)."""
+    n = 3 if slam_edges else 2
+    fig, axes = plt.subplots(1, n, figsize=(7 * n, 7))
+    draw_point_map_on_axes(axes[0], odom_points_xy, odom_poses, "odometry only")
+    draw_point_map_on_axes(axes[1], slam_points_xy, slam_poses, "SLAM (iSAM2 + ICP + loops)")
+    if slam_edges:
+        draw_pose_graph_on_axes(axes[2], slam_poses, slam_edges)
+        axes[2].set_title("pose graph")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path

@@ -1,0 +1,124 @@
+"""Pure pursuit and the navigator driving a unicycle model integrated here."""
+
+import numpy as np
+import pytest
+
+from gnt_slam.planning.controller import PurePursuit, project_on_path
+from gnt_slam.planning.navigator import Navigator, NavStatus
+from gnt_slam.planning.occupancy import OccupancyGrid
+
+DT_S = 0.2
+
+
+def _unicycle(T, v_mps, omega_radps, dt_s=DT_S):
+    x, y, th = T
+    return np.array([x + v_mps * np.cos(th) * dt_s, y + v_mps * np.sin(th) * dt_s,
+                     th + omega_radps * dt_s])
+
+
+def _within_limits(v, omega, robot):
+    return 0.0 <= v <= robot.max_speed_mps + 1e-9 and abs(omega) <= robot.max_omega_radps + 1e-9
+
+
+def test_pure_pursuit_follows_L_path(planning_config, robot_config):
+    path_xy = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0]])
+    ctrl = PurePursuit(planning_config, robot_config)
+    T = np.array([0.0, 0.0, 0.0])
+    max_dev_m, speeds = 0.0, []
+    for _ in range(300):
+        if np.hypot(*(T[:2] - path_xy[-1])) < planning_config.goal_tolerance_m:
+            break
+        v, omega = ctrl.command(T, path_xy)
+        assert _within_limits(v, omega, robot_config)
+        speeds.append(v)
+        T = _unicycle(T, v, omega)
+        max_dev_m = max(max_dev_m, project_on_path(path_xy, T[:2]).distance_to_path_m)
+    assert np.hypot(*(T[:2] - path_xy[-1])) < planning_config.goal_tolerance_m
+    assert max_dev_m < 0.3
+    assert max(speeds) == pytest.approx(robot_config.max_speed_mps)
+    assert speeds[-1] < 0.5 * robot_config.max_speed_mps  # slowed down near the goal
+
+
+def test_pure_pursuit_turns_on_the_spot_when_facing_away(planning_config, robot_config):
+    ctrl = PurePursuit(planning_config, robot_config)
+    v, omega = ctrl.command(np.array([0.0, 0.0, np.pi]), np.array([[0.0, 0.0], [3.0, 0.0]]))
+    assert v == 0.0 and abs(omega) == pytest.approx(robot_config.max_omega_radps)
+
+
+def _walled_room_grid(scene, planning_config):
+    segs = np.vstack([scene.box(0.05, 0.05, 9.95, 9.95), [[5.05, 0.05, 5.05, 7.05]]])
+    poses = [(2, 2, 0), (8, 2, 0), (5, 8.5, 0), (2, 8, 0), (8, 8, 0)]
+    kfs = scene.keyframes(segs, poses, n_beams=720)
+    return OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+
+
+def test_navigator_drives_around_wall_to_goal(scene, planning_config, robot_config):
+    grid = _walled_room_grid(scene, planning_config)
+    nav = Navigator(planning_config, robot_config)
+    goal_xy = np.array([8.0, 2.0])
+    expected_m = nav.path_cost_from(np.array([2.0, 2.0, 0.0]), grid)(goal_xy)
+    nav.set_goal(goal_xy)
+    T = np.array([2.0, 2.0, np.pi / 2])
+    status, travelled_m, min_clear_m = None, 0.0, np.inf
+    for _ in range(500):
+        cmd = nav.step(T, grid, DT_S)
+        status = cmd.status
+        if status != NavStatus.MOVING:
+            break
+        assert _within_limits(cmd.v_mps, cmd.omega_radps, robot_config)
+        T_next = _unicycle(T, cmd.v_mps, cmd.omega_radps)
+        travelled_m += np.hypot(*(T_next[:2] - T[:2]))
+        T = T_next
+        min_clear_m = min(min_clear_m, grid.clearance_at(T[None, :2])[0])
+    assert status == NavStatus.REACHED
+    assert np.hypot(*(T[:2] - goal_xy)) <= planning_config.goal_tolerance_m
+    assert min_clear_m > robot_config.radius_m  # never touched a wall
+    assert travelled_m == pytest.approx(expected_m, rel=0.15)
+    assert nav.replans == 1  # same grid, robot on the path: planned once
+    assert nav.step(T, grid, DT_S).status == NavStatus.REACHED  # goal kept until replaced
+
+
+def test_navigator_detects_stuck_and_blacklists(scene, planning_config, robot_config):
+    grid = _walled_room_grid(scene, planning_config)
+    nav = Navigator(planning_config, robot_config)
+    goal_xy = np.array([8.0, 2.0])
+    nav.set_goal(goal_xy)
+    T = np.array([2.0, 2.0, np.pi / 2])  # the robot never moves (blocked)
+    statuses = [nav.step(T, grid, DT_S).status for _ in range(80)]
+    n_steps = int(np.ceil(planning_config.stuck_time_s / DT_S))
+    assert statuses[:n_steps - 1] == [NavStatus.MOVING] * (n_steps - 1)
+    assert NavStatus.STUCK in statuses[n_steps - 2:n_steps + 2]
+    assert statuses[-1] == NavStatus.IDLE
+    assert nav.is_blacklisted(goal_xy + [0.3, 0.0])
+    assert not nav.is_blacklisted(goal_xy + [1.0, 0.0])
+    nav.set_goal(goal_xy + [0.2, 0.0])  # inside the blacklist radius
+    assert nav.step(T, grid, DT_S).status == NavStatus.UNREACHABLE
+
+
+def test_navigator_unreachable_goal_is_blacklisted(scene, planning_config, robot_config):
+    grid = _walled_room_grid(scene, planning_config)
+    nav = Navigator(planning_config, robot_config)
+    T = np.array([2.0, 2.0, 0.0])
+    cost = nav.path_cost_from(T, grid)
+    assert np.isinf(cost([12.0, 5.0]))
+    assert np.isfinite(cost([0.15, 5.0]))  # in the inflation: snapped, still reachable
+    nav.set_goal([12.0, 5.0])
+    assert nav.step(T, grid, DT_S).status == NavStatus.UNREACHABLE
+    assert nav.is_blacklisted([12.0, 5.0]) and nav.goal_xy is None
+    assert nav.step(T, grid, DT_S).status == NavStatus.IDLE
+
+
+def test_navigator_replans_on_goal_shift_and_new_grid(scene, planning_config, robot_config):
+    grid = _walled_room_grid(scene, planning_config)
+    nav = Navigator(planning_config, robot_config)
+    T = np.array([2.0, 2.0, 0.0])
+    nav.set_goal([2.0, 6.0])
+    nav.step(T, grid, DT_S)
+    nav.set_goal([2.1, 6.0])  # under replan_goal_shift_m: same goal, same path
+    nav.step(T, grid, DT_S)
+    assert nav.replans == 1
+    nav.set_goal([3.0, 6.0])
+    nav.step(T, grid, DT_S)
+    assert nav.replans == 2 and np.allclose(nav.path_xy[-1], [3.05, 6.05], atol=0.1)
+    nav.step(T, _walled_room_grid(scene, planning_config), DT_S)  # a new grid snapshot
+    assert nav.replans == 3

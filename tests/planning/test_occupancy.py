@@ -1,0 +1,109 @@
+"""Occupancy grid from synthetic keyframes in analytic rooms."""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, GridBuilder, OccupancyGrid
+
+
+def _room_grid(scene, planning_config, poses=((5.0, 5.0, 0.0),), **kw):
+    # walls mid-cell (x = 0.05 ... 9.95) so a wall is one row of cells, not a cell boundary
+    kfs = scene.keyframes(scene.box(0.05, 0.05, 9.95, 9.95), poses, **kw)
+    return OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2), kfs
+
+
+def test_square_room_free_inside_occupied_walls_unknown_outside(scene, planning_config):
+    grid, _ = _room_grid(scene, planning_config, n_beams=720)
+    rng = np.random.default_rng(0)
+    inside_xy = rng.uniform(0.2, 9.8, size=(500, 2))
+    assert grid.free_mask(inside_xy).all()
+    t = rng.uniform(0.05, 9.95, size=200)
+    walls_xy = np.concatenate([np.column_stack([t, np.full_like(t, 0.05)]),
+                               np.column_stack([np.full_like(t, 9.95), t])])
+    cells = grid.world_to_cell(walls_xy)
+    assert (grid.state[cells[:, 0], cells[:, 1]] == OCCUPIED).all()
+    outside_xy = np.column_stack([rng.uniform(10.5, 14, 200), rng.uniform(-3, 13, 200)])
+    assert not grid.known_mask(outside_xy).any()
+    assert set(np.unique(grid.state)) == {UNKNOWN, FREE, OCCUPIED}
+
+
+def test_max_range_beams_clear_and_nan_beams_do_not(scene, planning_config):
+    n = 720
+    angles = -np.pi + 2 * np.pi * np.arange(n) / n
+    nan_sector = np.abs(angles - np.pi / 2) < 0.3  # looking +y: dropped
+    kfs = scene.keyframes(scene.box(-20, -20, 20, 20), [(0.0, 0.0, 0.0)], max_range_m=6.0,
+                          n_beams=n, nan_mask=nan_sector)
+    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 6.0, 0.2)
+    assert not grid.occupied.any()  # nothing within range: no hits at all
+    ring_xy = 5.5 * np.column_stack([np.cos(angles), np.sin(angles)])
+    open_ring = ~(np.abs(angles - np.pi / 2) < 0.4)
+    assert grid.free_mask(ring_xy[open_ring]).all()
+    assert not grid.known_mask(ring_xy[np.abs(angles - np.pi / 2) < 0.2]).any()
+    far_xy = 6.6 * np.column_stack([np.cos(angles), np.sin(angles)])
+    assert not grid.known_mask(far_xy).any()
+
+
+def test_inflation_uses_robot_radius_plus_margin(scene, planning_config):
+    grid, _ = _room_grid(scene, planning_config, n_beams=720)
+    inflation_m = 0.2 + planning_config.inflation_margin_m
+    assert np.isclose(grid.inflation_m, inflation_m)
+    assert (grid.clearance_m[grid.traversable] > inflation_m).all()
+    ys = np.full(9, 5.05)
+    near_xy = np.column_stack([np.linspace(0.2, 0.3, 9), ys])  # < 0.3 from the x = 0.05 wall
+    far_xy = np.column_stack([np.linspace(0.5, 1.0, 9), ys])
+    assert not grid.traversable_mask(near_xy).any()
+    assert grid.traversable_mask(far_xy).all()
+    assert grid.free_mask(near_xy).all()
+
+
+def test_cell_conversions_round_trip(scene, planning_config):
+    grid, _ = _room_grid(scene, planning_config)
+    rng = np.random.default_rng(1)
+    h, w = grid.shape
+    cells = np.column_stack([rng.integers(0, h, 50), rng.integers(0, w, 50)])
+    assert np.array_equal(grid.world_to_cell(grid.cell_to_world(cells)), cells)
+
+
+def test_map_server_rows_top_is_max_y(scene, planning_config):
+    grid, _ = _room_grid(scene, planning_config)
+    image, res, origin_xy = grid.to_map_server()
+    assert image.dtype == np.int8 and set(np.unique(image)) <= {-1, 0, 100}
+    assert res == planning_config.grid_resolution_m
+    assert np.allclose(origin_xy, grid.origin_xy)
+    row, col = grid.world_to_cell([[5.0, 9.5]])[0]
+    assert image[grid.shape[0] - 1 - row, col] == grid.state[row, col] == FREE
+    assert np.array_equal(image[-1], grid.state[0])
+
+
+def _fake_mapper(keyframes, rebuilds=0):
+    return SimpleNamespace(keyframes=keyframes, stats=SimpleNamespace(map_rebuilds=rebuilds))
+
+
+def test_builder_incremental_matches_batch_and_grows(scene, planning_config):
+    poses = [(1.0 + 0.8 * i, 1.0 + 0.5 * i, 0.3 * i) for i in range(10)]
+    kfs = scene.keyframes(scene.box(-1, -1, 18, 12), poses, n_beams=181, fov_rad=np.pi)
+    builder = GridBuilder(planning_config, 8.0, 0.2)
+    shapes = []
+    for k in range(1, len(kfs) + 1):
+        grid = builder.update(_fake_mapper(kfs[:k]))
+        shapes.append(grid.shape)
+    assert builder.full_rebuilds == 1 and builder.n_integrated == len(kfs)
+    assert builder.update(_fake_mapper(kfs)) is grid  # nothing new: cached
+    batch = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    off = np.rint((batch.origin_xy - grid.origin_xy) / grid.resolution_m).astype(int)
+    h, w = batch.shape
+    assert np.array_equal(grid.state[off[1]:off[1] + h, off[0]:off[0] + w], batch.state)
+    assert shapes[-1][1] > shapes[0][1]  # grew along +x
+
+
+def test_builder_rebuilds_after_loop_closure(scene, planning_config):
+    kfs = scene.keyframes(scene.box(0, 0, 10, 10), [(3.0, 3.0, 0.0), (6.0, 6.0, 0.0)])
+    builder = GridBuilder(planning_config, 8.0, 0.2)
+    first = builder.update(_fake_mapper(kfs, rebuilds=0))
+    shifted = [kf for kf in kfs]
+    for kf in shifted:  # the mapper corrected every pose in place
+        kf.T_map_robot = kf.T_map_robot + np.array([0.5, 0.0, 0.0])
+    second = builder.update(_fake_mapper(shifted, rebuilds=1))
+    assert builder.full_rebuilds == 2 and second.version > first.version
+    assert second.free_mask([[10.3, 5.0]])[0] and not first.known_mask([[10.3, 5.0]])[0]
