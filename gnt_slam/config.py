@@ -89,6 +89,8 @@ class SlamConfig(_Section):
     icp_normal_neighbours: int = Field(10, ge=3)  # k of the in-plane PCA normals
     icp_sigma_floor_m: float = Field(0.01, gt=0.0)  # floor of the residual std s
     icp_covariance_inflation: float = Field(20.0, ge=1.0)  # correlated-residual factor
+    icp_min_sigma_xy_m: float = Field(0.01, gt=0.0)  # added in quadrature: unmodelled
+    icp_min_sigma_theta_rad: float = Field(0.005, gt=0.0)  # errors (timing, beams)
     submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
     loop_max_candidates: int = Field(3, ge=1)  # ICP-verify at most this many per keyframe
@@ -119,7 +121,9 @@ class GapConfig(_Section):
     loose_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # gamma of matrix A
     confirm_after: int = Field(3, ge=1)  # persistence N
     disappear_after: int = Field(3, ge=1)  # M missed steps
+    point_radius_m: float = Field(0.06, ge=0.0)  # a map point blocks the bins of this disc
     hole_fill_bins: int = Field(2, ge=0)  # empty runs of rho this short between hits are filled
+    hole_max_chord_m: float = Field(0.25, ge=0.0)  # ... or runs whose bounding points are closer
     continuity_radius_m: float = Field(0.15, gt=0.0)  # a jump bridged by map points is no gap
 
 
@@ -151,6 +155,7 @@ class PlanningConfig(_Section):
     wall_penalty_distance_m: float = Field(0.3, ge=0.0)  # penalty fades to 0 this far out
     escape_radius_m: float = Field(0.6, ge=0.0)  # start inside inflation: nearest free cell
     goal_snap_radius_m: float = Field(0.6, ge=0.0)  # goals in inflation/unknown snap this far
+    shortcut_max_m: float = Field(8.0, gt=0.0)  # longest line-of-sight shortcut tested
     # controller and navigator
     rotate_in_place_rad: float = Field(0.8, gt=0.0)  # heading error above which to turn on spot
     heading_gain: float = Field(2.0, gt=0.0)  # omega = gain * heading error (clipped)
@@ -167,6 +172,7 @@ class FrontierConfig(_Section):
     gain_scale: float = Field(0.0, ge=0.0)
     min_frontier_size_m: float = Field(0.3, ge=0.0)
     goal_at_centroid: bool = False  # False: cluster cell nearest by path (explore_lite default)
+    reselect_every_steps: int = Field(15, ge=1)  # explore_lite re-plans at a fixed rate
 
 
 class ExploreConfig(_Section):
@@ -174,6 +180,7 @@ class ExploreConfig(_Section):
     strategy: str = Field("gnt", pattern="^(gnt|frontier)$")
     mapping: str = Field("slam", pattern="^(slam|odometry|ground-truth)$")
     round_covariance: bool = False  # ablation: Gamma replaced by a fixed round covariance
+    look_around: bool = True  # turn once on the spot before choosing the first goal
     coverage_resolution_m: float = Field(0.05, gt=0.0)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from gnt_slam.gaps.types import GapEvent, TrackedGap
 from gnt_slam.planning.navigator import NavStatus
 from gnt_slam.planning.occupancy import OccupancyGrid
+from gnt_slam.planning.paths import DistanceField
 
 
 @dataclass
@@ -22,7 +23,8 @@ class DecisionContext:
     grid: OccupancyGrid
     nav_status: NavStatus
     path_cost: Callable[[np.ndarray], float]  # xy -> path length [m] (inf if unreachable)
-    dist_field: Callable[[], np.ndarray]  # Dijkstra distance field from the robot (lazy)
+    dist_field: Callable[[], DistanceField]  # Dijkstra field from the robot (lazy, cached)
+    is_blacklisted: Callable[[np.ndarray], bool]  # goals the navigator gave up on
     gaps: list[TrackedGap] = field(default_factory=list)
     events: list[GapEvent] = field(default_factory=list)
 

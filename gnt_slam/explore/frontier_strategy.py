@@ -13,7 +13,7 @@ _FAILED = (NavStatus.UNREACHABLE, NavStatus.STUCK)
 
 
 class FrontierStrategy:
-    """explore_lite's loop: frontiers -> cost -> goal; blacklist failures; done when none is left."""
+    """explore_lite's loop: frontiers -> cost -> goal; failures blacklisted; done when none left."""
 
     name = "frontier"
     uses_gaps = False
@@ -22,23 +22,17 @@ class FrontierStrategy:
         self._config = config
         self._planning = planning
         self.goal_xy: np.ndarray | None = None
-        self.blacklist: list[np.ndarray] = []
         self._last_choice_step = -(10**9)
 
-    def _blacklisted(self, xy: np.ndarray) -> bool:
-        r = self._planning.blacklist_radius_m
-        return any(float(np.hypot(*(xy - b))) < r for b in self.blacklist)
-
     def decide(self, ctx: DecisionContext) -> Decision:
-        if self.goal_xy is not None and ctx.nav_status in _FAILED:
-            self.blacklist.append(self.goal_xy)
+        if ctx.nav_status in _FAILED:  # the navigator has blacklisted it
             self.goal_xy = None
         replan_due = ctx.step - self._last_choice_step >= self._config.reselect_every_steps
         if self.goal_xy is not None and ctx.nav_status != NavStatus.REACHED and not replan_due:
             return Decision(self.goal_xy, target="frontier")
         dist_field = ctx.dist_field()
         frontiers = find_frontiers(ctx.grid, dist_field, self._config)
-        frontier = choose_frontier(frontiers, self._config, self._blacklisted)
+        frontier = choose_frontier(frontiers, self._config, ctx.is_blacklisted)
         self._last_choice_step = ctx.step
         if frontier is None:
             self.goal_xy = None

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import math
 
+import networkx as nx
 import numpy as np
 
 from gnt_slam.config import GapConfig, GntConfig, PlanningConfig
@@ -32,7 +33,11 @@ def gap_viewpoint(gap: TrackedGap, robot_xy: np.ndarray, offset_m: float) -> np.
     """
     ray = gap.mean_xy - robot_xy[:2]
     dist = float(np.hypot(*ray))
-    u = ray / dist if dist > 1e-6 else np.array([math.cos(gap.bearing_rad), math.sin(gap.bearing_rad)])
+    u = (
+        ray / dist
+        if dist > 1e-6
+        else np.array([math.cos(gap.bearing_rad), math.sin(gap.bearing_rad)])
+    )
     sign = 1.0 if gap.side == Side.L else -1.0
     n = sign * np.array([-u[1], u[0]])
     return gap.mean_xy + offset_m * (u + n) / math.sqrt(2.0)
@@ -58,7 +63,10 @@ class GntStrategy:
 
         def seen(gap: TrackedGap) -> float:
             points = occluded_wedge_points(
-                gap.mean_xy, robot_xy, gap.side, self._gap_config.r_max_m,
+                gap.mean_xy,
+                robot_xy,
+                gap.side,
+                self._gap_config.r_max_m,
                 spacing_m=2.0 * ctx.grid.resolution_m,
             )
             return float(ctx.grid.known_mask(points).mean()) if len(points) else 1.0
@@ -68,18 +76,23 @@ class GntStrategy:
     def _offset(self, gap_id: int) -> float:
         return self._planning.viewpoint_offset_m * (1.0 + self._pushes.get(gap_id, 0))
 
+    def _needs_chase(self, gap_id: int) -> bool:
+        """The gap is, or hides, a non-primitive leaf."""
+        pending = set(self.tree.non_primitive_leaves())
+        return gap_id in pending or bool(pending & nx.descendants(self.tree.graph, gap_id))
+
     def decide(self, ctx: DecisionContext) -> Decision:
         # 1. update the tree with this step's gap events
         self.tree.apply(ctx.step, ctx.events, ctx.gaps, seen_fraction=self._seen_fraction(ctx))
         gaps = {g.id: g for g in ctx.gaps}
         robot_xy = ctx.T_map_robot[:2]
-        # 2. a chase ends when its gap disappears (or stops needing a chase); a failed one is skipped
+        # 2. a chase ends when its gap disappears or stops needing one; a failed one is skipped
         if self.target is not None:
             if ctx.nav_status in _FAILED:
                 log.info("gap %d unreachable; skipped", self.target)
                 self.skip.add(self.target)
                 self.target = None
-            elif self.target not in gaps or not self.tree.needs_chase(self.target):
+            elif self.target not in gaps or not self._needs_chase(self.target):
                 self.target = None
             elif ctx.nav_status == NavStatus.REACHED:
                 # the viewpoint is reached but the gap is still there: look further round it
@@ -89,11 +102,9 @@ class GntStrategy:
                     self.target = None
         # 3. choose the next non-primitive leaf by path cost
         if self.target is None:
-            def cost(gap_id: int) -> float:
-                gap = gaps.get(gap_id)
-                if gap is None or not gap.passable:
-                    return math.inf
-                return ctx.path_cost(gap_viewpoint(gap, robot_xy, self._offset(gap_id)))
+
+            def cost(gap: TrackedGap) -> float:
+                return ctx.path_cost(gap_viewpoint(gap, robot_xy, self._offset(gap.id)))
 
             self.target = self.tree.next_target(cost, skip=frozenset(self.skip))
             if self.target is None:

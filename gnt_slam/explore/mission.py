@@ -54,7 +54,9 @@ class MissionState:
 class Mission:
     """One exploration run of a strategy with a mapper in a world."""
 
-    def __init__(self, world: World, config: GntSlamConfig, recorder: MissionRecorder | None = None):
+    def __init__(
+        self, world: World, config: GntSlamConfig, recorder: MissionRecorder | None = None
+    ):
         self.world = world
         self.config = config
         ex = config.explore
@@ -62,7 +64,9 @@ class Mission:
         self.coverage = CoverageTracker(world, config.sim.laser, ex.coverage_resolution_m)
         self.mapper = make_mapper(ex.mapping, config.slam, config.sim.laser.max_range_m)
         robot_radius_m = config.sim.robot.radius_m
-        self.grid_builder = GridBuilder(config.planning, config.sim.laser.max_range_m, robot_radius_m)
+        self.grid_builder = GridBuilder(
+            config.planning, config.sim.laser.max_range_m, robot_radius_m
+        )
         self.detector = GapDetector(config.gaps, robot_radius_m)
         self.tracker = GapTracker(config.gaps, round_covariance=ex.round_covariance)
         self.nav = Navigator(config.planning, config.sim.robot)
@@ -72,8 +76,11 @@ class Mission:
         self.grid = None
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
-        self._goal_xy: np.ndarray | None = None
         self._obs = self.sim.reset()
+        robot = config.sim.robot
+        self._spin_steps = (
+            math.ceil(2 * math.pi / (robot.max_omega_radps * config.sim.dt_s)) if ex.look_around else 0
+        )
 
     @contextmanager
     def _timed(self, stage: str):
@@ -88,34 +95,51 @@ class Mission:
         self.coverage.update(obs.T_world_robot)
         # 2. map: scan + odometry (a perfect odometer for the ground-truth ablation)
         with self._timed("slam"):
-            odom = obs.T_world_robot if self.config.explore.mapping == "ground-truth" else obs.T_odom_robot
+            odom = (
+                obs.T_world_robot
+                if self.config.explore.mapping == "ground-truth"
+                else obs.T_odom_robot
+            )
             self.mapper.update(obs.scan, odom)
             T_map_robot = self.mapper.T_map_robot
         with self._timed("planning"):
             self.grid = self.grid_builder.update(self.mapper)
-            path_cost, dist_field = self.nav.path_cost_from(T_map_robot, self.grid), None
         # 3. gaps from the estimated pose and the point map
         gaps, events = [], []
         if self.strategy.uses_gaps:
             with self._timed("gaps"):
                 detections = self.detector.detect(T_map_robot, self.mapper.point_map)
-                self.gap_result = self.tracker.update(k, T_map_robot, self.mapper.point_map, detections)
+                self.gap_result = self.tracker.update(
+                    k, T_map_robot, self.mapper.point_map, detections
+                )
                 gaps, events = self.gap_result.gaps, self.gap_result.events
                 for e in events:
                     self.state.gap_events[e.kind.value] += 1
-        # 4. the strategy chooses a goal
+        # 4. the strategy chooses a goal (after a first look around: the laser sees 180 degrees)
+        if k < self._spin_steps:
+            self._record(k, obs, T_map_robot, Decision(None, target="look around"))
+            with self._timed("sim"):
+                self._obs = self.sim.step(0.0, self.config.sim.robot.max_omega_radps)
+            self.state.step += 1
+            return Decision(None, target="look around")
         with self._timed("gnt"):
             ctx = DecisionContext(
-                step=k, T_map_robot=T_map_robot, grid=self.grid, nav_status=self._nav_status,
-                path_cost=path_cost, dist_field=lambda: self.nav.distance_field(T_map_robot, self.grid),
-                gaps=gaps, events=events,
+                step=k,
+                T_map_robot=T_map_robot,
+                grid=self.grid,
+                nav_status=self._nav_status,
+                path_cost=lambda xy: self.nav.path_cost_from(T_map_robot, self.grid)(xy),
+                is_blacklisted=self.nav.is_blacklisted,
+                dist_field=lambda: self.nav.distance_field(T_map_robot, self.grid),
+                gaps=gaps,
+                events=events,
             )
             decision = self.strategy.decide(ctx)
         # 5. plan and follow a path to the goal
         with self._timed("planning"):
             v_mps, omega_radps = 0.0, 0.0
             if decision.goal_xy is not None:
-                self._set_goal(decision.goal_xy)
+                self.nav.set_goal(decision.goal_xy)
                 cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s)
                 v_mps, omega_radps, self._nav_status = cmd.v_mps, cmd.omega_radps, cmd.status
         self._record(k, obs, T_map_robot, decision)
@@ -125,19 +149,21 @@ class Mission:
         self.state.step += 1
         return decision
 
-    def _set_goal(self, goal_xy: np.ndarray) -> None:
-        if self._goal_xy is None or not np.allclose(goal_xy, self._goal_xy):
-            self.nav.set_goal(goal_xy)
-            self._goal_xy = np.asarray(goal_xy, dtype=float).copy()
-
     def _record(self, k: int, obs, T_map_robot: np.ndarray, decision: Decision) -> None:
         rec = self.recorder
-        rec.steps.append(StepRecord(
-            step=k, t_s=obs.t_s, T_world_robot=obs.T_world_robot.copy(),
-            T_odom_robot=obs.T_odom_robot.copy(), T_map_robot=T_map_robot.copy(),
-            coverage=self.coverage.coverage, path_length_m=self.sim.path_length_m,
-            target=decision.target, goal_xy=decision.goal_xy,
-        ))
+        rec.steps.append(
+            StepRecord(
+                step=k,
+                t_s=obs.t_s,
+                T_world_robot=obs.T_world_robot.copy(),
+                T_odom_robot=obs.T_odom_robot.copy(),
+                T_map_robot=T_map_robot.copy(),
+                coverage=self.coverage.coverage,
+                path_length_m=self.sim.path_length_m,
+                target=decision.target,
+                goal_xy=decision.goal_xy,
+            )
+        )
         if rec.wants_snapshot(k) or decision.done:
             rec.snapshots.append(self.snapshot(k, T_map_robot, decision))
 
@@ -145,13 +171,15 @@ class Mission:
         tree = getattr(self.strategy, "tree", None)
         chased = getattr(self.strategy, "target", None)
         return Snapshot(
-            step=k, T_map_robot=T_map_robot.copy(),
+            step=k,
+            T_map_robot=T_map_robot.copy(),
             points_map_xy=self.mapper.point_map.points_xy.copy(),
             trajectory_map_xy=np.array([r.T_map_robot[:2] for r in self.recorder.steps]),
             gaps=list(self.gap_result.gaps) if self.gap_result else [],
             detections=list(self.gap_result.detections) if self.gap_result else [],
             tree=tree.to_node_link() if tree is not None else None,
-            target=decision.target, chased_id=chased,
+            target=decision.target,
+            chased_id=chased,
         )
 
     def run(self, max_steps: int, on_step=None) -> str:

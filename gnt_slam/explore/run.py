@@ -77,8 +77,9 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "keyframes": len(mission.mapper.keyframes),
         "gnt_nodes": (tree.graph.number_of_nodes() - 1) if tree is not None else 0,
         "gnt_repairs": tree.repairs if tree is not None else 0,
-        "gap_events": {k: mission.state.gap_events.get(k, 0)
-                       for k in ("appear", "disappear", "split", "merge")},
+        "gap_events": {
+            k: mission.state.gap_events.get(k, 0) for k in ("appear", "disappear", "split", "merge")
+        },
         "timing_ms": {k: round(v, 3) for k, v in mission.median_timing_ms().items()},
     }
 
@@ -113,9 +114,15 @@ def write_run_folder(folder: Path, mission: Mission, metrics: dict, gif: bool) -
 
 
 def run_explore(
-    world: str, strategy: str = "gnt", mapping: str = "slam", seed: int = 0,
-    config_path: Path | None = None, out_dir: Path = Path("runs/explore"),
-    max_steps: int | None = None, gif: bool = False, progress: bool = False,
+    world: str,
+    strategy: str = "gnt",
+    mapping: str = "slam",
+    seed: int = 0,
+    config_path: Path | None = None,
+    out_dir: Path = Path("runs/explore"),
+    max_steps: int | None = None,
+    gif: bool = False,
+    progress: bool = False,
     config: GntSlamConfig | None = None,
 ) -> dict:
     """Explore ``world`` and write the run folder ``out_dir``; returns metrics.json's content."""
@@ -125,8 +132,14 @@ def run_explore(
     recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else 0)
     mission = Mission(world_obj, config, recorder)
     t0 = time.perf_counter()
-    with tqdm(total=config.explore.max_steps, disable=not progress, unit="step",
-              desc=f"{world_obj.name}/{config.explore.strategy}", leave=False) as bar:
+    with tqdm(
+        total=config.explore.max_steps,
+        disable=not progress,
+        unit="step",
+        desc=f"{world_obj.name}/{config.explore.strategy}",
+        leave=False,
+    ) as bar:
+
         def on_step(m: Mission) -> None:
             bar.update(1)
             if m.state.step % 10 == 0:

@@ -65,29 +65,47 @@ def visibility(
     r_max_m: float,
     min_range_m: float,
     hole_fill_bins: int = 0,
+    hole_max_chord_m: float = 0.0,
+    point_radius_m: float = 0.0,
 ) -> Visibility:
-    """rho(theta) from the map points (vectorised: one pass of np.minimum.at over the points)."""
+    """rho(theta) from the map points (vectorised: one pass of np.minimum.at over the points).
+
+    Each point stands for a small surface patch, a disc of ``point_radius_m``: it blocks every
+    bin its disc subtends, +-atan(radius / range). Near the robot the bins are narrower than the
+    map's point spacing, and without this the bins between the points of a near wall would see
+    through it to points mapped behind it from elsewhere.
+    """
     n_bins = max(int(round(2.0 * np.pi / theta_d_rad)), 3)
     width_rad = 2.0 * np.pi / n_bins
     rel_xy = points_map_xy - T_map_robot[:2]
     range_m = np.hypot(rel_xy[:, 0], rel_xy[:, 1])
     idx = np.flatnonzero((range_m > min_range_m) & (range_m < r_max_m))
     phi_rad = (np.arctan2(rel_xy[idx, 1], rel_xy[idx, 0]) - T_map_robot[2]) % (2.0 * np.pi)
-    bins = np.minimum((phi_rad / width_rad).astype(np.int64), n_bins - 1)
+    half_rad = np.arctan2(point_radius_m, range_m[idx])
+    lo = np.floor((phi_rad - half_rad) / width_rad).astype(np.int64)
+    span = np.clip(np.floor((phi_rad + half_rad) / width_rad).astype(np.int64) - lo + 1, 1,
+                   n_bins // 2)
+    owner = np.repeat(np.arange(len(idx)), span)  # one entry per (point, covered bin)
+    offset = np.arange(len(owner)) - np.repeat(np.cumsum(span) - span, span)
+    bins = (lo[owner] + offset) % n_bins
+    r_entry = range_m[idx][owner]
     rho_m = np.full(n_bins, float(r_max_m))
-    np.minimum.at(rho_m, bins, range_m[idx])  # rho(theta) = min range in the bin
-    is_min = range_m[idx] == rho_m[bins]
+    np.minimum.at(rho_m, bins, r_entry)  # rho(theta) = min range in the bin
+    is_min = r_entry == rho_m[bins]
     point_index = np.full(n_bins, -1, dtype=np.int64)
-    point_index[bins[is_min]] = idx[is_min]
-    if hole_fill_bins > 0:
-        rho_m = _fill_holes(rho_m, point_index >= 0, hole_fill_bins)
+    point_index[bins[is_min]] = idx[owner[is_min]]
+    if hole_fill_bins > 0 or hole_max_chord_m > 0.0:
+        rho_m = _fill_holes(rho_m, point_index, points_map_xy, hole_fill_bins, hole_max_chord_m)
     return Visibility(rho_m, point_index, width_rad, float(r_max_m))
 
 
-def _fill_holes(rho_m: np.ndarray, hit: np.ndarray, max_len: int) -> np.ndarray:
-    """Fill cyclic runs of at most ``max_len`` empty bins bounded by hits on both sides with the
-    larger bounding range (so the near side of any remaining jump is always a real point)."""
+def _fill_holes(rho_m, point_index, points_xy, max_len: int, max_chord_m: float) -> np.ndarray:
+    """Fill cyclic runs of empty bins bounded by hits on both sides, when the run is at most
+    ``max_len`` bins or the two bounding points are closer than ``max_chord_m`` (one surface
+    sampled more coarsely than the bins near the robot), with the larger bounding range (so the
+    near side of any remaining jump is always a real point)."""
     n = len(rho_m)
+    hit = point_index >= 0
     hit_pos = np.flatnonzero(hit)
     if len(hit_pos) == 0 or len(hit_pos) == n:
         return rho_m
@@ -95,7 +113,8 @@ def _fill_holes(rho_m: np.ndarray, hit: np.ndarray, max_len: int) -> np.ndarray:
     prev = hit_pos[np.searchsorted(hit_pos, pos, side="right") - 1]  # index -1 wraps cyclically
     nxt = hit_pos[np.searchsorted(hit_pos, pos, side="left") % len(hit_pos)]
     run_len = (nxt - prev - 1) % n
-    fill = ~hit & (run_len <= max_len)
+    chord_m = np.linalg.norm(points_xy[point_index[prev]] - points_xy[point_index[nxt]], axis=1)
+    fill = ~hit & (prev != nxt) & ((run_len <= max_len) | (chord_m < max_chord_m))
     out = rho_m.copy()
     out[fill] = np.maximum(rho_m[prev[fill]], rho_m[nxt[fill]])
     return out
@@ -130,7 +149,7 @@ class GapDetector:
         points_xy = point_map.points_xy
         vis = visibility(
             T_map_robot, points_xy, cfg.theta_d_rad, cfg.r_max_m, self.min_range_m,
-            cfg.hole_fill_bins,
+            cfg.hole_fill_bins, cfg.hole_max_chord_m, cfg.point_radius_m,
         )
         self.last_visibility = vis
         n = len(vis.rho_m)
@@ -147,6 +166,8 @@ class GapDetector:
         far_xy = self._far_points(T_map_robot, points_xy, vis, far_bin)
         keep = ~self._bridged(point_map, tangent_xy, far_xy)
         up, near_bin, tangent_xy, far_xy = up[keep], near_bin[keep], tangent_xy[keep], far_xy[keep]
+        if len(near_bin) == 0:
+            return []
         width_m = self._opening_width(points_xy, vis, near_bin, np.where(up, 1, -1), tangent_xy)
         return self._detections(T_map_robot, up, tangent_xy, far_xy, width_m, vis, near_bin)
 

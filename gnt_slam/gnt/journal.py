@@ -53,6 +53,23 @@ def write_states(graph: nx.DiGraph, states: dict[Any, NodeState | None]) -> None
         set_children(graph, n, kids)
 
 
+def canonical_node_link(graph: nx.DiGraph, root: Any) -> dict:
+    """node-link data with nodes in pre-order and edges in child order (tuples as lists), so
+    equal trees give equal dicts whatever order their nodes were inserted in."""
+    order, stack = [], [root]
+    while stack:
+        n = stack.pop()
+        order.append(n)
+        stack.extend(reversed(children_of(graph, n)))
+    canonical = nx.DiGraph()
+    for n in order:
+        attrs = graph.nodes[n].items()
+        canonical.add_node(n, **{k: list(v) if isinstance(v, tuple) else v for k, v in attrs})
+    for n in order:
+        canonical.add_edges_from((n, k) for k in children_of(graph, n))
+    return nx.node_link_data(canonical, edges="edges")
+
+
 @dataclass(frozen=True)
 class JournalEntry:
     """One tree operation: ``op`` is appear | disappear | split | merge | init | relabel |

@@ -163,7 +163,7 @@ def merge(graph: nx.DiGraph, event: GapEvent, gaps_by_id: dict[int, TrackedGap])
     _require_root_children(graph, event.before, "merge")
     _require_new(graph, (merged_id,), "merge")
     root_kids = children_of(graph, ROOT)
-    members = cyclic_run(root_kids, set(event.before))
+    members = cyclic_run(root_kids, tuple(event.before))
     first = root_kids.index(members[0])
     remaining = [k for k in root_kids if k not in members]
     idx = len([k for k in root_kids[:first] if k not in members])
@@ -174,15 +174,18 @@ def merge(graph: nx.DiGraph, event: GapEvent, gaps_by_id: dict[int, TrackedGap])
     set_children(graph, ROOT, remaining[:idx] + [merged_id] + remaining[idx:])
 
 
-def cyclic_run(kids: list[int], members: set[int]) -> list[int]:
-    """The members in cyclic sensor order, starting after the largest run of non-members
-    (on a tie, the one that keeps the list order)."""
-    idx = sorted(kids.index(m) for m in members)
+def cyclic_run(kids: list[int], preferred: tuple[int, ...]) -> list[int]:
+    """The members in cyclic sensor order, starting after the largest run of non-members.
+    On a tie (e.g. the only two gaps merge) the event's order wins, else the list order."""
+    idx = sorted(kids.index(m) for m in preferred)
     n = len(kids)
     gaps_after = [((idx[(j + 1) % len(idx)] - i) % n or n) for j, i in enumerate(idx)]
-    largest = len(gaps_after) - 1 - gaps_after[::-1].index(max(gaps_after))
-    start = (largest + 1) % len(idx)
-    return [kids[i] for i in idx[start:] + idx[:start]]
+    runs = []
+    for j in reversed(range(len(idx))):
+        if gaps_after[j] == max(gaps_after):
+            start = (j + 1) % len(idx)
+            runs.append([kids[i] for i in idx[start:] + idx[:start]])
+    return next((r for r in runs if tuple(r) == tuple(preferred)), runs[0])
 
 
 def leaves_of(graph: nx.DiGraph, node) -> list:

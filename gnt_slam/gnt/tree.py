@@ -18,6 +18,11 @@ Primitive or not:
 the tracker confirms gaps only after its persistence count). ``next_target()`` may also be None
 while the tree is incomplete, when no non-primitive target is currently chaseable (all
 skipped, unpassable or unreachable); ``non_primitive_leaves()`` tells the two apart.
+
+Worlds with loops: with the classic tree (``map_aware_primitives`` False) a gap at the end of a
+wall round a block never disappears while the robot chases it (it keeps sliding ahead along the
+wall, the paper's faux gaps), so the tree never completes and the mission hits its step cap.
+Map-aware primitives end this: once the map has seen the space behind it, the gap is primitive.
 """
 
 from __future__ import annotations
@@ -32,7 +37,14 @@ from gnt_slam.config import GntConfig
 from gnt_slam.errors import GntSlamError
 from gnt_slam.gaps.types import EventKind, GapEvent, TrackedGap
 from gnt_slam.gnt import operations as ops
-from gnt_slam.gnt.journal import Journal, JournalEntry, children_of, tree_state, write_states
+from gnt_slam.gnt.journal import (
+    Journal,
+    JournalEntry,
+    canonical_node_link,
+    children_of,
+    tree_state,
+    write_states,
+)
 from gnt_slam.gnt.operations import ROOT, TreeInconsistency, leaves_of, node_attrs
 from gnt_slam.gnt.repair import reconcile, reorder_root, root_matches, structure_problems
 
@@ -68,7 +80,7 @@ class GapNavigationTree:
     ) -> None:
         """Apply one step's events; ``gaps`` are the tracker's confirmed gaps in cyclic order."""
         self.applies += 1
-        gaps = list(gaps)
+        gaps = _unique(gaps)
         self._gaps_by_id = {g.id: g for g in gaps}
         events = list(events)
         if not self.initialised:
@@ -82,7 +94,7 @@ class GapNavigationTree:
     def _first_observation(self, step: int, events: list[GapEvent], gaps: list[TrackedGap]):
         note = "taken in by the first observation" if gaps else "before the first observation"
         for ev in events:
-            self.event_log.append({**ev.to_json(), "applied": False, "problem": note})
+            self.event_log.append({**_event_json(ev), "applied": False, "problem": note})
         if not gaps:
             return
 
@@ -111,11 +123,13 @@ class GapNavigationTree:
         }
         ids = tuple(event.before) + tuple(event.after)
         try:
-            self._op(event.step, event.kind.value, ids, actions[event.kind])
+            if event.kind not in actions:
+                raise TreeInconsistency(f"unknown event kind {event.kind!r}")
+            self._op(event.step, str(event.kind), ids, actions[event.kind])
         except TreeInconsistency as err:
-            self.event_log.append({**event.to_json(), "applied": False, "problem": str(err)})
+            self.event_log.append({**_event_json(event), "applied": False, "problem": str(err)})
             return str(err)
-        self.event_log.append({**event.to_json(), "applied": True})
+        self.event_log.append({**_event_json(event), "applied": True})
         return None
 
     def _check_root(
@@ -257,30 +271,30 @@ class GapNavigationTree:
     def to_node_link(self) -> dict:
         """networkx node-link data of the tree, nodes in pre-order and edges in child order, so
         equal trees give equal dicts."""
-        canonical = nx.DiGraph()
-        for n in _preorder(self.graph):
-            canonical.add_node(n, **{k: _jsonable(v) for k, v in self.graph.nodes[n].items()})
-        for n in canonical.nodes:
-            canonical.add_edges_from((n, k) for k in children_of(self.graph, n))
-        return nx.node_link_data(canonical, edges="edges")
-
-
-def _preorder(graph: nx.DiGraph) -> list:
-    order, stack = [], [ROOT]
-    while stack:
-        n = stack.pop()
-        order.append(n)
-        stack.extend(reversed(children_of(graph, n)))
-    return order
-
-
-def _jsonable(value):
-    return list(value) if isinstance(value, tuple) else value
+        return canonical_node_link(self.graph, ROOT)
 
 
 def _finite(value: float) -> float:
     value = float(value)
     return value if math.isfinite(value) else 0.0
+
+
+def _event_json(event: GapEvent) -> dict:
+    """The event's JSON line; also for a malformed event whose kind is not an EventKind."""
+    return {"step": event.step, "kind": str(event.kind), "before": list(event.before),
+            "after": list(event.after), "neighbours": list(event.neighbours)}
+
+
+def _unique(gaps: Iterable[TrackedGap]) -> list[TrackedGap]:
+    """The tracker's gaps with repeated ids dropped (the first one kept)."""
+    out, seen = [], set()
+    for gap in gaps:
+        if gap.id in seen:
+            log.warning("tracker reported gap %d twice; keeping the first", gap.id)
+            continue
+        seen.add(gap.id)
+        out.append(gap)
+    return out
 
 
 def _ids(gaps: list[TrackedGap]) -> list[int]:

@@ -17,7 +17,7 @@ import numpy as np
 from gnt_slam.config import PlanningConfig, RobotConfig
 from gnt_slam.planning.controller import PurePursuit, project_on_path
 from gnt_slam.planning.occupancy import OccupancyGrid
-from gnt_slam.planning.paths import DistanceField, grid_graph, simplify_path
+from gnt_slam.planning.paths import DistanceField, GridGraph, simplify_path
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +47,7 @@ class Navigator:
         self._blacklist: list[np.ndarray] = []
         self._path_grid: OccupancyGrid | None = None
         self._graph_grid: OccupancyGrid | None = None
-        self._graph = None
+        self._graph: GridGraph | None = None
         self._field: DistanceField | None = None
         self._best_remaining_m = np.inf
         self._since_progress_s = 0.0
@@ -90,7 +90,7 @@ class Navigator:
         """Dijkstra from the robot (cached per grid snapshot and start cell)."""
         start_xy = np.asarray(T_map_robot, dtype=float)[:2]
         if self._graph_grid is not grid:
-            self._graph = grid_graph(grid, self.config)
+            self._graph = GridGraph(grid, self.config)
             self._graph_grid = grid
             self._field = None
         field = self._field

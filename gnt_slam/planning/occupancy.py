@@ -200,16 +200,15 @@ class GridBuilder:
         self.n_integrated += len(keyframes)
 
     def _ensure_extent(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
-        """Grow the count arrays (on the chunk lattice) to cover [lo_xy, hi_xy]."""
+        """Grow the count arrays (on the chunk lattice) to cover [lo_xy, hi_xy] as well."""
         res = self.config.grid_resolution_m
         h, w = self._hits.shape
-        if h and w:
-            old_hi = self._origin_xy + np.array([w, h]) * res
-            lo_xy = np.minimum(lo_xy, self._origin_xy + 0.5 * res)
-            hi_xy = np.maximum(hi_xy, old_hi - 0.5 * res)
-        origin_xy, shape = lattice_extent(lo_xy, hi_xy, res, self.config.grid_chunk_cells)
-        if shape == (h, w) and np.allclose(origin_xy, self._origin_xy):
+        old_hi = self._origin_xy + np.array([w, h]) * res
+        if h and w and (lo_xy >= self._origin_xy).all() and (hi_xy <= old_hi).all():
             return
+        if h and w:
+            lo_xy, hi_xy = np.minimum(lo_xy, self._origin_xy), np.maximum(hi_xy, old_hi)
+        origin_xy, shape = lattice_extent(lo_xy, hi_xy, res, self.config.grid_chunk_cells)
         off_col, off_row = np.rint((self._origin_xy - origin_xy) / res).astype(int)
         hits = np.zeros(shape, dtype=np.int32)
         passes = np.zeros(shape, dtype=np.int32)

@@ -18,8 +18,7 @@ from gnt_slam.planning.occupancy import OccupancyGrid
 
 log = logging.getLogger(__name__)
 
-# half of the 8-neighbourhood; the graph gets both directions of each edge
-_OFFSETS_RC = np.array([[0, 1], [1, 0], [1, 1], [1, -1]])
+_NEIGHBOURS_RC = np.array([[-1, -1], [-1, 0], [-1, 1], [0, -1], [0, 1], [1, -1], [1, 0], [1, 1]])
 
 
 def cost_factor(grid: OccupancyGrid, config: PlanningConfig) -> np.ndarray:
@@ -32,75 +31,81 @@ def cost_factor(grid: OccupancyGrid, config: PlanningConfig) -> np.ndarray:
     return 1.0 + config.wall_penalty * closeness
 
 
-def grid_graph(grid: OccupancyGrid, config: PlanningConfig) -> sparse.csr_matrix:
-    """Directed CSR graph over flat cell indices; edges join 8-adjacent traversable cells,
-    weight = step length [m] x mean cost factor of the two cells."""
-    h, w = grid.shape
-    trav = grid.traversable
-    factor = cost_factor(grid, config)
-    rows, cols = np.nonzero(trav)
-    src_all, dst_all, wt_all = [], [], []
-    for dr, dc in _OFFSETS_RC:
-        r2, c2 = rows + dr, cols + dc
-        ok = (r2 < h) & (c2 >= 0) & (c2 < w)
-        r1, c1, r2, c2 = rows[ok], cols[ok], r2[ok], c2[ok]
-        ok = trav[r2, c2]
-        r1, c1, r2, c2 = r1[ok], c1[ok], r2[ok], c2[ok]
-        step_m = grid.resolution_m * np.hypot(dr, dc)
-        wt = step_m * 0.5 * (factor[r1, c1] + factor[r2, c2])
-        a, b = r1 * w + c1, r2 * w + c2
-        src_all += [a, b]
-        dst_all += [b, a]
-        wt_all += [wt, wt]
-    src, dst, wt = np.concatenate(src_all), np.concatenate(dst_all), np.concatenate(wt_all)
-    return sparse.csr_matrix((wt, (src, dst)), shape=(h * w, h * w))
+class GridGraph:
+    """8-connected graph over the traversable cells (compact node ids), CSR built directly:
+    node i's edges are row i of an (N, 8) neighbour table, so no COO sort is needed.
+    Edge weight = step length [m] x mean cost factor of the two cells."""
+
+    def __init__(self, grid: OccupancyGrid, config: PlanningConfig):
+        h, w = grid.shape
+        self.shape = (h, w)
+        self.cells_rc = np.argwhere(grid.traversable)  # node id -> cell
+        n = len(self.cells_rc)
+        # node id of every cell of the grid padded by a one-cell border of -1 (flat)
+        self._stride = w + 2
+        self.node_of = np.full((h + 2) * (w + 2), -1, dtype=np.int32)
+        flat = (self.cells_rc[:, 0] + 1) * self._stride + self.cells_rc[:, 1] + 1
+        self.node_of[flat] = np.arange(n, dtype=np.int32)
+        offsets = _NEIGHBOURS_RC[:, 0] * self._stride + _NEIGHBOURS_RC[:, 1]
+        nb = self.node_of[flat[:, None] + offsets[None, :]]  # (N, 8)
+        valid = nb >= 0
+        factor = cost_factor(grid, config)[self.cells_rc[:, 0], self.cells_rc[:, 1]]
+        step_m = grid.resolution_m * np.hypot(*_NEIGHBOURS_RC.T)
+        src, k = np.nonzero(valid)  # row-major: grouped by source node, as CSR wants
+        dst = nb[src, k]
+        wt = step_m[k] * 0.5 * (factor[src] + factor[dst])
+        indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))]).astype(np.int32)
+        self.csr = sparse.csr_matrix((wt, dst, indptr), shape=(n, n))
+
+    def node(self, cell_rc) -> int:
+        return int(self.node_of[(cell_rc[0] + 1) * self._stride + cell_rc[1] + 1])
 
 
-def _tree_lengths_m(pred: np.ndarray, w: int, resolution_m: float) -> np.ndarray:
+def _tree_lengths_m(pred: np.ndarray, cells_rc: np.ndarray, resolution_m: float) -> np.ndarray:
     """Geometric length from the source along the shortest-path tree, by pointer jumping
-    (log2(depth) vectorised passes): len[i] = step(i) + len[pred[i]]."""
-    has_pred = pred >= 0
-    idx = np.nonzero(has_pred)[0]
+    (log2(depth) vectorised passes over the still-climbing nodes): len[i] = step(i) +
+    len[pred[i]]."""
     step = np.zeros(len(pred))
-    parent = pred[idx]
-    dr = np.abs(idx // w - parent // w)
-    dc = np.abs(idx % w - parent % w)
-    step[idx] = resolution_m * np.hypot(dr, dc)
-    ptr = np.where(has_pred, pred, -1)
-    while True:
-        active = np.nonzero(ptr >= 0)[0]
-        if len(active) == 0:
-            return step
+    active = np.nonzero(pred >= 0)[0]
+    d_rc = cells_rc[active] - cells_rc[pred[active]]
+    step[active] = resolution_m * np.where((d_rc != 0).all(axis=1), np.sqrt(2.0), 1.0)
+    ptr = pred.astype(np.int32)
+    while len(active):
         up = ptr[active]
         step[active] += step[up]
         ptr[active] = ptr[up]
+        active = active[ptr[active] >= 0]
+    return step
 
 
 class DistanceField:
     """Dijkstra from one start: path length [m] to every cell (inf if unreachable)."""
 
     def __init__(self, grid: OccupancyGrid, config: PlanningConfig, start_xy: np.ndarray,
-                 graph: sparse.csr_matrix | None = None):
+                 graph: GridGraph | None = None):
         self.grid = grid
         self.start_xy = np.asarray(start_xy, dtype=float).reshape(2)
-        h, w = grid.shape
-        self.length_m = np.full(grid.shape, np.inf)
-        self.cost = np.full(grid.shape, np.inf)
-        self._pred = np.full(h * w, -9999, dtype=np.int64)
+        self.length_m = np.full(grid.shape, np.inf)  # geometric path length
+        self.cost = np.full(grid.shape, np.inf)  # what Dijkstra minimised (wall penalty)
+        self._pred_rc = np.full((*grid.shape, 2), -1, dtype=np.int64)
         self.start_rc = _escape_cell(grid, config, self.start_xy)
         if self.start_rc is None:
             log.debug("no traversable cell within %.2f m of %s", config.escape_radius_m,
                       self.start_xy)
             return
-        graph = grid_graph(grid, config) if graph is None else graph
-        source = int(self.start_rc[0] * w + self.start_rc[1])
-        cost, pred = dijkstra(graph, directed=True, indices=source, return_predecessors=True)
-        self._pred = pred.astype(np.int64)
+        graph = GridGraph(grid, config) if graph is None else graph
+        cost, pred = dijkstra(graph.csr, directed=True, indices=graph.node(self.start_rc),
+                              return_predecessors=True)
+        pred = pred.astype(np.int64)
         escape_m = float(np.hypot(*(grid.cell_to_world(self.start_rc)[0] - self.start_xy)))
-        lengths = _tree_lengths_m(self._pred, w, grid.resolution_m) + escape_m
-        lengths[~np.isfinite(cost)] = np.inf
-        self.cost = cost.reshape(grid.shape)
-        self.length_m = lengths.reshape(grid.shape)
+        lengths = _tree_lengths_m(pred, graph.cells_rc, grid.resolution_m) + escape_m
+        reached = np.isfinite(cost)
+        rows, cols = graph.cells_rc[reached].T
+        self.cost[rows, cols] = cost[reached]
+        self.length_m[rows, cols] = lengths[reached]
+        has_pred = reached & (pred >= 0)
+        self._pred_rc[graph.cells_rc[has_pred, 0], graph.cells_rc[has_pred, 1]] = (
+            graph.cells_rc[pred[has_pred]])
 
     @property
     def valid(self) -> bool:
@@ -132,16 +137,14 @@ class DistanceField:
 
     def path_to_cell(self, goal_rc: np.ndarray) -> np.ndarray:
         """(K, 2) map-frame path: start point, escape cell, ..., goal cell centre."""
-        w = self.grid.shape[1]
-        node = int(goal_rc[0] * w + goal_rc[1])
-        if not np.isfinite(self.length_m.flat[node]):
+        r, c = int(goal_rc[0]), int(goal_rc[1])
+        if not np.isfinite(self.length_m[r, c]):
             return np.zeros((0, 2))
-        chain = [node]
-        while self._pred[node] >= 0:  # walk the predecessor tree (path cells only)
-            node = int(self._pred[node])
-            chain.append(node)
-        flat = np.array(chain[::-1])
-        cells = np.column_stack([flat // w, flat % w])
+        chain = [(r, c)]
+        while self._pred_rc[r, c, 0] >= 0:  # walk the predecessor tree (path cells only)
+            r, c = (int(v) for v in self._pred_rc[r, c])
+            chain.append((r, c))
+        cells = np.array(chain[::-1])
         return np.vstack([self.start_xy, self.grid.cell_to_world(cells)])
 
 
@@ -160,37 +163,49 @@ def _escape_cell(grid: OccupancyGrid, config: PlanningConfig, start_xy: np.ndarr
     return near if gap_m <= config.escape_radius_m + grid.resolution_m else None
 
 
+def _corner_indices(cells_xy: np.ndarray, resolution_m: float) -> np.ndarray:
+    """Indices where an 8-connected cell path changes direction (plus both ends)."""
+    steps = np.rint(np.diff(cells_xy, axis=0) / resolution_m).astype(np.int64)
+    turns = np.nonzero((steps[1:] != steps[:-1]).any(axis=1))[0] + 1
+    return np.unique(np.concatenate([[0], turns, [len(cells_xy) - 1]]))
+
+
 def simplify_path(path_xy: np.ndarray, grid: OccupancyGrid, config: PlanningConfig) -> np.ndarray:
-    """Greedy line-of-sight shortcutting. A shortcut must stay on traversable cells and keep at
-    least the clearance the original path had over the part it replaces (up to the comfortable
-    clearance), so shortcuts do not pull the path onto the inflation boundary. The first
-    point (the robot, possibly inside the inflation) is kept as is."""
+    """Greedy line-of-sight shortcutting over the path's corners. A shortcut must stay on
+    traversable cells and keep at least the clearance the original path had over the part it
+    replaces (up to the comfortable clearance), so shortcuts do not pull the path onto the
+    inflation boundary. The first point (the robot, maybe inside the inflation) is kept."""
     if len(path_xy) <= 2:
         return path_xy
-    clear_m = grid.clearance_at(path_xy)
-    comfortable_m = grid.inflation_m + config.wall_penalty_distance_m
+    cells_xy = path_xy[1:]
+    corners = _corner_indices(cells_xy, grid.resolution_m)
+    clear_cells = grid.clearance_at(cells_xy)
+    vertices = cells_xy[corners]
+    run_min = np.minimum.reduceat(clear_cells, corners)  # over each straight run
+    arc_m = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(vertices, axis=0).T))])
+    keep, i = [0], 0
+    while i < len(vertices) - 1:
+        i = _farthest_visible(vertices, run_min, clear_cells[corners], arc_m, i, grid, config)
+        keep.append(i)
+    return np.vstack([path_xy[:1], vertices[keep]])
+
+
+def _farthest_visible(vertices, run_min, vertex_clear, arc_m, i, grid, config) -> int:
+    """Largest j > i (within shortcut_max_m of arc) whose straight segment i -> j passes the
+    clearance test, vectorised over every candidate j and every sample along it."""
+    j_max = max(i + 1, int(np.searchsorted(arc_m, arc_m[i] + config.shortcut_max_m, "right")) - 1)
+    ends = vertices[i + 1:j_max + 1]
+    seg = ends - vertices[i]
     step_m = 0.5 * grid.resolution_m
-    keep = [0, 1]
-    i = 1
-    while i < len(path_xy) - 1:
-        j = _farthest_visible(path_xy, clear_m, i, grid, comfortable_m, step_m)
-        keep.append(j)
-        i = j
-    return path_xy[keep]
-
-
-def _farthest_visible(path_xy, clear_m, i, grid, comfortable_m, step_m) -> int:
-    """Largest j > i whose straight segment i -> j passes the clearance test (vectorised over
-    every candidate j and every sample along it)."""
-    ends = path_xy[i + 1:]
-    seg = ends - path_xy[i]
     n = int(np.ceil(np.hypot(*seg.T).max() / step_m)) + 1
-    frac = np.linspace(0.0, 1.0, n)
-    samples = path_xy[i] + seg[:, None, :] * frac[None, :, None]  # (J, n, 2)
-    seg_clear = grid.clearance_at(samples.reshape(-1, 2)).reshape(len(ends), n)
-    seg_trav = grid.traversable_mask(samples.reshape(-1, 2)).reshape(len(ends), n)
-    orig_min = np.minimum.accumulate(clear_m[i + 1:])
-    need = np.minimum(np.minimum(orig_min, clear_m[i]), comfortable_m) - 0.5 * grid.resolution_m
+    samples = (vertices[i] + seg[:, None, :] * np.linspace(0.0, 1.0, n)[None, :, None]).reshape(
+        -1, 2)
+    seg_clear = grid.clearance_at(samples).reshape(len(ends), n)
+    seg_trav = grid.traversable_mask(samples).reshape(len(ends), n)
+    # clearance of the replaced part: its straight runs and the end vertex
+    orig_min = np.minimum(np.minimum.accumulate(run_min[i:j_max]), vertex_clear[i + 1:j_max + 1])
+    comfortable_m = grid.inflation_m + config.wall_penalty_distance_m
+    need = np.minimum(orig_min, comfortable_m) - 0.5 * grid.resolution_m
     ok = seg_trav.all(axis=1) & (seg_clear.min(axis=1) >= need)
-    ok[0] = True  # neighbouring path cells are always connected
+    ok[0] = True  # consecutive corners are joined by a straight run of path cells
     return i + 1 + int(np.nonzero(ok)[0].max())

@@ -13,21 +13,24 @@ _KEYFRAMES_PER_BATCH = 24  # bounds the memory of the sample arrays (~181 beams 
 
 
 def keyframe_bounds(keyframes: Sequence[Keyframe], max_range_m: float) -> tuple[np.ndarray, ...]:
-    """Map-frame box [lo_xy, hi_xy] covering every keyframe's sensor footprint."""
+    """Map-frame box [lo_xy, hi_xy] covering every keyframe's beams and points (plus a cell)."""
     if not keyframes:
         return np.array([-max_range_m, -max_range_m]), np.array([max_range_m, max_range_m])
-    xy = np.array([kf.T_map_robot[:2] for kf in keyframes])
-    return xy.min(axis=0) - max_range_m, xy.max(axis=0) + max_range_m
+    origins, dirs, lengths = _beam_geometry(keyframes, max_range_m, 0.0)
+    ends = [origins + dirs * lengths[:, None], np.array([kf.T_map_robot[:2] for kf in keyframes])]
+    ends += [transform_points(kf.T_map_robot, kf.points_robot_xy) for kf in keyframes]
+    xy = np.concatenate(ends)
+    return xy.min(axis=0) - 0.5, xy.max(axis=0) + 0.5
 
 
 def lattice_extent(
     lo_xy: np.ndarray, hi_xy: np.ndarray, resolution_m: float, chunk_cells: int
 ) -> tuple[np.ndarray, tuple[int, int]]:
-    """Origin and (H, W) of the smallest chunk-aligned grid holding [lo, hi] plus one chunk of
-    padding; chunks sit on a global lattice so grids of different extents align exactly."""
+    """Origin and (H, W) of the smallest chunk-aligned grid holding [lo, hi]; chunks sit on a
+    global lattice so grids of different extents align exactly."""
     chunk_m = chunk_cells * resolution_m
-    lo_chunk = np.floor(np.asarray(lo_xy) / chunk_m) - 1
-    hi_chunk = np.ceil(np.asarray(hi_xy) / chunk_m) + 1
+    lo_chunk = np.floor(np.asarray(lo_xy) / chunk_m)
+    hi_chunk = np.ceil(np.asarray(hi_xy) / chunk_m)
     n_cols, n_rows = ((hi_chunk - lo_chunk) * chunk_cells).astype(int)
     return lo_chunk * chunk_m, (int(n_rows), int(n_cols))
 
@@ -72,13 +75,20 @@ def _flat_cells(points_xy: np.ndarray, origin_xy: np.ndarray, resolution_m: floa
     return col_row[inside, 1] * w + col_row[inside, 0]
 
 
-def _sample_beams(origins_xy, dirs_xy, lengths_m, step_m) -> np.ndarray:
-    """Points every step_m along every beam from its origin to its free length."""
+def _sampled_cells(origins_xy, dirs_xy, lengths_m, step_m, origin_xy, resolution_m, shape):
+    """Flat indices of the cells under samples every step_m along every beam (float32 in cell
+    units: this is the hot loop of the grid)."""
     n_samples = np.floor(lengths_m / step_m).astype(np.int64) + 1
-    beam = np.repeat(np.arange(len(lengths_m)), n_samples)
     first = np.repeat(np.cumsum(n_samples) - n_samples, n_samples)
-    t_m = (np.arange(len(beam)) - first) * step_m
-    return origins_xy[beam] + dirs_xy[beam] * t_m[:, None]
+    t_cells = ((np.arange(first.size) - first) * (step_m / resolution_m)).astype(np.float32)
+    h, w = shape
+    cells = []
+    for axis, limit in ((0, w), (1, h)):
+        start = ((origins_xy[:, axis] - origin_xy[axis]) / resolution_m).astype(np.float32)
+        c = np.repeat(start, n_samples) + t_cells * np.repeat(
+            dirs_xy[:, axis].astype(np.float32), n_samples)
+        cells.append(np.clip(c, 0, limit - 1).astype(np.int32))  # extent covers every beam
+    return cells[1].astype(np.int64) * w + cells[0]
 
 
 def accumulate_counts(
@@ -96,8 +106,8 @@ def accumulate_counts(
     for start in range(0, len(keyframes), _KEYFRAMES_PER_BATCH):
         batch = keyframes[start:start + _KEYFRAMES_PER_BATCH]
         origins, dirs, lengths = _beam_geometry(batch, max_range_m, resolution_m)
-        samples = _sample_beams(origins, dirs, lengths, ray_step_cells * resolution_m)
-        cells = _flat_cells(samples, origin_xy, resolution_m, shape)
+        cells = _sampled_cells(origins, dirs, lengths, ray_step_cells * resolution_m,
+                               origin_xy, resolution_m, shape)
         passes += np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
         points = [transform_points(kf.T_map_robot, kf.points_robot_xy) for kf in batch]
         points_xy = np.concatenate(points) if points else np.zeros((0, 2))

@@ -129,6 +129,8 @@ def register_planar(
             _REG.ICPConvergenceCriteria(max_iteration=max_iterations),
         )
         M = np.asarray(result.transformation)
+        if not np.all(np.isfinite(M)):  # degenerate 6-DoF solve: report a failed match
+            return IcpResult(np.asarray(T_init, float).copy(), np.eye(3) * 1e6, 0.0, np.inf, 0)
     T = from_matrix(np.asarray(result.transformation))  # 6-DoF -> (x, y, yaw)
     pairs = np.asarray(result.correspondence_set, dtype=int).reshape(-1, 2)
     if len(pairs) < 3:
@@ -136,6 +138,8 @@ def register_planar(
     cov, rmse_m = point_to_plane_covariance(
         source_xy, target_xy, target_normals_xy, T, pairs, sigma_floor_m, covariance_inflation
     )
+    if not (np.all(np.isfinite(cov)) and np.isfinite(rmse_m)):
+        return IcpResult(T, np.eye(3) * 1e6, 0.0, np.inf, len(pairs))
     return IcpResult(T, cov, float(result.fitness), rmse_m, len(pairs))
 
 

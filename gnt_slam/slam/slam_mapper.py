@@ -70,7 +70,8 @@ class SlamMapper(KeyframeMapperBase):
             result = self._register_to_submap(points_robot_xy, T_i_j_odom)
         if self._icp_ok(result, T_i_j_odom, cov_odom):
             T_i_j = result.T_target_source
-            info = clamp_information(result.information, np.linalg.inv(cov_odom))
+            info = clamp_information(self._edge_information(result.covariance),
+                                     np.linalg.inv(cov_odom))
             kind = EdgeKind.ICP
         else:
             self.stats.icp_fallbacks += 1
@@ -82,6 +83,13 @@ class SlamMapper(KeyframeMapperBase):
         with self._timed("isam2"):
             self.graph.update()
         return self.graph.estimate(j)
+
+    def _edge_information(self, cov_icp: np.ndarray) -> np.ndarray:
+        """(Sigma_icp + Sigma_min)^-1: a configured floor for errors ICP cannot see."""
+        c = self.config
+        floor = np.diag([c.icp_min_sigma_xy_m**2, c.icp_min_sigma_xy_m**2,
+                         c.icp_min_sigma_theta_rad**2])
+        return np.linalg.inv(cov_icp + floor)
 
     def _register_to_submap(self, points_robot_xy: np.ndarray,
                             T_i_j_guess: np.ndarray) -> IcpResult:
@@ -146,7 +154,7 @@ class SlamMapper(KeyframeMapperBase):
                 self.stats.loop_closures_rejected += 1
                 continue
             self.add_loop_constraint(i, j, check.result.T_target_source,
-                                     check.result.information)
+                                     self._edge_information(check.result.covariance))
             accepted += 1
             break  # one verified closure per keyframe is enough to pull the graph
         return accepted

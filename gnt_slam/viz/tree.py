@@ -2,7 +2,8 @@
 
 Each node is a circle labelled with its gap id and side (L/R); primitive nodes are filled grey,
 non-primitive ones white with a dark edge (the nodes still to explore), relabelled nodes (map-aware
-primitives) carry a small "m". The chased node gets a thick red ring.
+primitives) carry a small "m", nodes that came back from a split under a new tracker id say
+which id they had ("was 2"). The chased node gets a thick red ring.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ COLOR_ROOT = "0.35"
 COLOR_EDGE = "0.2"
 COLOR_CHASED = "tab:red"
 FONT_SIZE = 8
+LEGEND = "grey: primitive   white: to explore   m: map-aware primitive   red ring: chased"
 
 
 def tree_layout(graph: nx.DiGraph) -> dict:
@@ -46,7 +48,9 @@ def tree_layout(graph: nx.DiGraph) -> dict:
     return pos
 
 
-def draw_tree(ax: Axes, tree: GapNavigationTree | nx.DiGraph, chased: int | None = None) -> list:
+def draw_tree(
+    ax: Axes, tree: GapNavigationTree | nx.DiGraph, chased: int | None = None, legend: bool = True
+) -> list:
     """Draw the tree on ``ax``; ``chased`` defaults to the tree's last target. Returns artists."""
     graph = tree.graph if isinstance(tree, GapNavigationTree) else tree
     if chased is None and isinstance(tree, GapNavigationTree):
@@ -58,6 +62,9 @@ def draw_tree(ax: Axes, tree: GapNavigationTree | nx.DiGraph, chased: int | None
         artists += ax.plot([x0, x1], [y0, y1], color=COLOR_EDGE, lw=1.0, zorder=1)
     for node, (x, y) in pos.items():
         artists += _draw_node(ax, graph.nodes[node], node, x, y, node == chased)
+    if legend:
+        artists.append(ax.text(0.0, 0.0, LEGEND, transform=ax.transAxes, fontsize=FONT_SIZE - 2,
+                               color=COLOR_EDGE, va="bottom"))
     xs = [p[0] for p in pos.values()]
     ys = [p[1] for p in pos.values()]
     ax.set_xlim(min(xs) - 1.0, max(xs) + 1.0)
@@ -80,6 +87,10 @@ def _draw_node(ax: Axes, attrs: dict, node, x: float, y: float, is_chased: bool)
     size = FONT_SIZE - 2 if node == ROOT else FONT_SIZE
     artists.append(ax.text(x, y, label, ha="center", va="center", fontsize=size,
                            color=text_color, zorder=3))
+    if node != ROOT and attrs.get("aliases"):
+        former = ",".join(str(a) for a in attrs["aliases"])
+        artists.append(ax.text(x, y - 1.5 * NODE_RADIUS, f"was {former}", ha="center",
+                               va="top", fontsize=FONT_SIZE - 2, color=COLOR_EDGE, zorder=3))
     if node != ROOT and attrs.get("relabelled"):
         artists.append(ax.text(x + NODE_RADIUS, y + NODE_RADIUS, "m", fontsize=FONT_SIZE - 2,
                                color=COLOR_EDGE, zorder=3))

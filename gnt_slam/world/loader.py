@@ -31,6 +31,7 @@ START_CLEARANCE_M = 0.3  # a start must clear walls by the default robot radius 
 MAX_ABS_COORD_M = 1.0e5  # coordinates beyond this are typos, not buildings
 COMMON_KEYS = {"name", "description", "start"}
 POLYGON_KEYS = COMMON_KEYS | {"boundary", "obstacles"}
+GENERATED_PREFIX = "generated:"
 
 
 def resolve_world_path(name_or_path: str | Path) -> Path:
@@ -48,7 +49,9 @@ def resolve_world_path(name_or_path: str | Path) -> Path:
 
 
 def load_world(name_or_path: str | Path) -> World:
-    """Load a built-in world by name or a world YAML file (polygon or map_server)."""
+    """Load a built-in world by name, a world YAML file, or ``generated:K`` (seeded floor plan)."""
+    if isinstance(name_or_path, str) and name_or_path.startswith(GENERATED_PREFIX):
+        return _generated_world(name_or_path)
     path = resolve_world_path(name_or_path)
     try:
         data = yaml.safe_load(path.read_text())
@@ -57,6 +60,16 @@ def load_world(name_or_path: str | Path) -> World:
     except (OSError, UnicodeDecodeError) as err:
         raise WorldError(f"cannot read file ({err.__class__.__name__})", path) from None
     return world_from_dict(data, path)
+
+
+def _generated_world(spec: str) -> World:
+    """``generated:K`` -> :func:`gnt_slam.world.generator.generate_world` (K), named generated_K."""
+    from gnt_slam.world.generator import generate_world
+
+    seed_text = spec[len(GENERATED_PREFIX):]
+    if not seed_text.isdigit():
+        raise WorldError(f"bad world {spec!r}: expected generated:K with K a seed >= 0")
+    return generate_world(int(seed_text))
 
 
 def world_from_dict(data: Any, path: Path | None = None, name: str | None = None) -> World:

@@ -53,7 +53,8 @@ def test_l_corridor_corner_gap_has_side_l(scenes):
     dets = _ahead(GapDetector(GapConfig(), ROBOT_RADIUS_M).detect(T, point_map), T)
     assert len(dets) == 1
     (corner,) = dets
-    assert np.linalg.norm(corner.tangent_xy - [4.0, 1.0]) < 0.1
+    # map points are discs of point_radius_m, so the tangent is the corner to within two radii
+    assert np.linalg.norm(corner.tangent_xy - [4.0, 1.0]) < 2 * GapConfig().point_radius_m
     assert corner.side == Side.L  # the side corridor opens to the left of the corner
     assert corner.passable
     assert corner.depth_m > 1.0

@@ -249,3 +249,12 @@ def test_repair_promotes_tracked_descendants(scripted, invariants):
     assert kids(tree) == [1, 2, 3, 4] and tree.repairs == 1
     assert tree.graph.nodes[2]["origin"] == "first"  # kept, not rebuilt
     invariants(tree, tracker.visible)
+
+
+def test_malformed_tracker_output_never_raises(scripted, invariants):
+    tracker, tree = started(scripted, "LRL")
+    odd = GapEvent("vanish", 2, before=(1,))  # not an EventKind
+    short_split = GapEvent(EventKind.SPLIT, 2, before=(1,), after=(9,))
+    tree.apply(2, [odd, short_split], tracker.gaps() + tracker.gaps()[:1])  # gap 1 twice
+    assert tree.repairs == 1
+    invariants(tree, tracker.visible)

@@ -1,0 +1,271 @@
+"""`gnt-slam benchmark`: every world x strategy x mapping x seed in worker processes.
+
+Each combination is one ordinary run folder ``<out>/runs/<world>/<label>/<mapping>/seed<k>``
+written by :func:`gnt_slam.explore.run.run_explore` (atomically, so a folder that has
+``metrics.json`` is finished). Re-invoking the same command skips finished runs and re-reads
+their metrics, so an interrupted benchmark resumes where it stopped. A run that raises is logged
+and recorded as ``terminated = "error"`` (it is retried by the next invocation).
+
+Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
+``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
+round covariance the paper argues against, in place of Gamma).
+
+Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
+``figures/ate_<world>.png`` and ``benchmark.json`` (how many runs were executed, skipped, failed).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import os
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from gnt_slam.config import GntSlamConfig, dump_config
+from gnt_slam.errors import ConfigError
+from gnt_slam.eval.summary import csv_row, write_figures, write_results_csv, write_summary
+from gnt_slam.explore.run import resolve_config
+from gnt_slam.io.run_folder import write_json
+from gnt_slam.world.loader import GENERATED_PREFIX, resolve_world_path
+
+log = logging.getLogger(__name__)
+
+STRATEGIES = ("gnt", "frontier")
+MAPPINGS = ("slam", "odometry", "ground-truth")
+ABLATIONS = ("no-map-primitives", "round-covariance")
+ABLATED_STRATEGY = "gnt"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One benchmark run; ``world`` is what load_world takes, ``world_key`` names folders/tables."""
+
+    world: str
+    world_key: str
+    strategy: str
+    mapping: str
+    seed: int
+    ablation: str | None = None
+
+    @property
+    def label(self) -> str:
+        return f"{self.strategy}[{self.ablation}]" if self.ablation else self.strategy
+
+    def folder(self, out_dir: Path) -> Path:
+        return out_dir / "runs" / self.world_key / self.label / self.mapping / f"seed{self.seed}"
+
+
+@dataclass
+class RunOutcome:
+    """A run's metrics (None if it failed), its error message, and whether it ran this time."""
+
+    spec: RunSpec
+    folder: Path
+    metrics: dict | None
+    error: str | None = None
+    executed: bool = False
+    traceback: str | None = None
+
+
+@dataclass
+class BenchmarkResult:
+    outcomes: list[RunOutcome] = field(default_factory=list)
+    summary_path: Path | None = None
+
+    def count(self, executed: bool | None = None, failed: bool | None = None) -> int:
+        return sum(1 for o in self.outcomes
+                   if (executed is None or o.executed == executed)
+                   and (failed is None or (o.metrics is None) == failed))
+
+
+# --- parsing the command line ------------------------------------------------------------------
+
+def _items(spec: str, what: str) -> list[str]:
+    items = [s.strip() for s in spec.split(",") if s.strip()]
+    if not items:
+        raise ConfigError(f"--{what}: empty list {spec!r}")
+    return items
+
+
+def parse_seeds(spec: str) -> list[int]:
+    """``"0-4"``, ``"0,2,5"`` or a mix (``"0-2,7"``) -> sorted unique seeds."""
+    seeds: set[int] = set()
+    for item in _items(spec, "seeds"):
+        lo, sep, hi = item.partition("-")
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ConfigError(f"--seeds: bad item {item!r} in {spec!r} (use e.g. 0-4 or 0,2,5)")
+        first, last = int(lo), int(hi) if sep else int(lo)
+        if last < first:
+            raise ConfigError(f"--seeds: empty range {item!r} (end before start)")
+        seeds.update(range(first, last + 1))
+    return sorted(seeds)
+
+
+def parse_choices(spec: str, allowed: tuple[str, ...], what: str, allow_empty=False) -> list[str]:
+    """A comma list whose items are all in ``allowed`` (order kept, duplicates dropped)."""
+    if allow_empty and not spec.strip():
+        return []
+    items = list(dict.fromkeys(_items(spec, what)))
+    bad = [i for i in items if i not in allowed]
+    if bad:
+        raise ConfigError(f"--{what}: unknown {bad[0]!r} (choose from {', '.join(allowed)})")
+    return items
+
+
+def parse_worlds(spec: str) -> list[tuple[str, str]]:
+    """(load_world argument, key) pairs; ``generated:N`` expands to generated:0..N-1."""
+    worlds: list[tuple[str, str]] = []
+    for item in _items(spec, "worlds"):
+        if item.startswith(GENERATED_PREFIX):
+            count = item[len(GENERATED_PREFIX):]
+            if not count.isdigit() or int(count) < 1:
+                raise ConfigError(f"--worlds: {item!r} needs a count N >= 1 (generated:N)")
+            worlds += [(f"{GENERATED_PREFIX}{k}", f"generated_{k}") for k in range(int(count))]
+            continue
+        path = resolve_world_path(item)  # WorldError for unknown names and missing files
+        is_file = item.endswith((".yaml", ".yml")) or Path(item).exists()
+        worlds.append((str(path) if is_file else item, path.stem))
+    keys = [k for _, k in worlds]
+    duplicates = sorted({k for k in keys if keys.count(k) > 1})
+    if duplicates:
+        raise ConfigError(f"--worlds: world {duplicates[0]!r} is listed twice")
+    return worlds
+
+
+def plan_runs(worlds: str, strategies: str, mappings: str, seeds: str,
+              ablations: str) -> list[RunSpec]:
+    """Every combination, in table order: world, strategy label, mapping, seed."""
+    labels = [(s, None) for s in parse_choices(strategies, STRATEGIES, "strategies")]
+    ablated = parse_choices(ablations, ABLATIONS, "ablations", allow_empty=True)
+    after = next((i + 1 for i, (s, _) in enumerate(labels) if s == ABLATED_STRATEGY), len(labels))
+    labels[after:after] = [(ABLATED_STRATEGY, a) for a in ablated]  # gnt[...] rows follow gnt
+    return [RunSpec(world, key, strategy, mapping, seed, ablation)
+            for world, key in parse_worlds(worlds)
+            for strategy, ablation in labels
+            for mapping in parse_choices(mappings, MAPPINGS, "mappings")
+            for seed in parse_seeds(seeds)]
+
+
+def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None) -> GntSlamConfig:
+    """The resolved config of one run, with its ablation applied."""
+    config = resolve_config(config_path, spec.strategy, spec.mapping, spec.seed, max_steps)
+    if spec.ablation == "no-map-primitives":
+        config.gnt.map_aware_primitives = False
+    elif spec.ablation == "round-covariance":
+        config.explore.round_covariance = True
+    return config
+
+
+# --- running -----------------------------------------------------------------------------------
+
+def execute_run(spec: RunSpec, config: GntSlamConfig,
+                folder: Path) -> tuple[dict | None, str | None, str | None]:
+    """Worker entry point: one run_explore -> (metrics, None, None), or on an exception
+    (None, one-line error, traceback)."""
+    from gnt_slam.explore.run import run_explore
+
+    try:
+        metrics = run_explore(world=spec.world, strategy=spec.strategy, mapping=spec.mapping,
+                              seed=spec.seed, config=config, out_dir=folder, gif=False,
+                              progress=False)
+        return metrics, None, None
+    except Exception as err:  # a failed run is recorded, not fatal to the benchmark
+        return None, f"{type(err).__name__}: {err}", traceback.format_exc()
+
+
+def read_finished(folder: Path, config: GntSlamConfig) -> dict | None:
+    """metrics.json of a finished run folder, or None when the run still has to be made."""
+    metrics_path = folder / "metrics.json"
+    if not metrics_path.is_file():
+        return None
+    try:
+        metrics = json.loads(metrics_path.read_text())
+    except (OSError, ValueError) as err:
+        log.warning("%s: unreadable (%s); the run is made again", metrics_path, err)
+        return None
+    config_path = folder / "config.yaml"
+    if config_path.is_file() and config_path.read_text() != dump_config(config):
+        log.warning("%s was made with a different config; delete it to re-run it", folder)
+    return metrics
+
+
+def _pool_context():
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def execute_runs(jobs: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, workers: int,
+                 progress: bool) -> list[RunOutcome]:
+    """Finished runs are re-read; the others run in a process pool. Outcomes in job order."""
+    outcomes: dict[RunSpec, RunOutcome] = {}
+    pending = []
+    for spec, config in jobs:
+        metrics = read_finished(spec.folder(out_dir), config)
+        if metrics is not None:
+            outcomes[spec] = RunOutcome(spec, spec.folder(out_dir), metrics)
+        else:
+            pending.append((spec, config))
+    log.info("%d runs: %d finished, %d to run", len(jobs), len(outcomes), len(pending))
+    with tqdm(total=len(jobs), initial=len(outcomes), disable=not progress, unit="run",
+              desc="benchmark") as bar:
+        if pending:
+            with ProcessPoolExecutor(max_workers=min(workers, len(pending)),
+                                     mp_context=_pool_context()) as pool:
+                futures = {pool.submit(execute_run, spec, config, spec.folder(out_dir)): spec
+                           for spec, config in pending}
+                for future in as_completed(futures):
+                    outcomes[futures[future]] = _collect(futures[future], future, out_dir)
+                    bar.update(1)
+    return [outcomes[spec] for spec, _ in jobs]
+
+
+def _collect(spec: RunSpec, future, out_dir: Path) -> RunOutcome:
+    try:
+        metrics, error, trace = future.result()
+    except Exception as err:  # the worker process itself died (e.g. a native crash)
+        metrics, error, trace = None, f"worker died: {type(err).__name__}: {err}", None
+    if error is not None:
+        log.error("run %s failed: %s", spec.folder(out_dir), error)
+        log.debug("%s", trace)
+    return RunOutcome(spec, spec.folder(out_dir), metrics, error, True, trace)
+
+
+# --- outputs -----------------------------------------------------------------------------------
+
+def benchmark(worlds: str, strategies: str = "gnt,frontier", mappings: str = "slam",
+              seeds: str = "0-2", ablations: str = "", config_path: Path | None = None,
+              out_dir: Path = Path("runs/benchmark"), workers: int | None = None,
+              max_steps: int | None = None, progress: bool = False) -> BenchmarkResult:
+    """Run (or resume) the benchmark and write every output; returns the run outcomes."""
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
+    specs = plan_runs(worlds, strategies, mappings, seeds, ablations)
+    jobs = [(spec, run_config(spec, config_path, max_steps)) for spec in specs]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result = BenchmarkResult(execute_runs(jobs, out_dir, workers, progress))
+    rows = [csv_row(o) for o in result.outcomes]
+    write_results_csv(out_dir / "results.csv", rows)
+    result.summary_path = write_summary(out_dir / "summary.md", rows)
+    write_figures(out_dir / "figures", result.outcomes)
+    write_json(out_dir / "benchmark.json", {
+        "runs": len(result.outcomes), "executed": result.count(executed=True),
+        "skipped": result.count(executed=False), "failed": result.count(failed=True),
+        "failures": [{"run": str(o.folder), "error": o.error, "traceback": o.traceback}
+                     for o in result.outcomes if o.metrics is None]})
+    return result
+
+
+def run_benchmark(worlds: str, strategies: str, mappings: str, seeds: str, ablations: str,
+                  config_path: Path | None, out_dir: Path, workers: int | None,
+                  max_steps: int | None, progress: bool) -> Path:
+    """The CLI's entry point: :func:`benchmark`, returning the path of summary.md."""
+    result = benchmark(worlds, strategies, mappings, seeds, ablations, config_path,
+                       Path(out_dir), workers, max_steps, progress)
+    return result.summary_path
