@@ -97,15 +97,21 @@ def main() -> None:
     graph = GridGraph(grid, cfg)
     rows.append(("Dijkstra field (graph cached)", median_ms(
         lambda: DistanceField(grid, cfg, start_xy, graph), args.repeats)))
+    rows.append(("Dijkstra field + all path lengths", median_ms(
+        lambda: DistanceField(grid, cfg, start_xy, graph).length_m, args.repeats)))
     field = DistanceField(grid, cfg, start_xy, graph)
     goal_rc = field.snap_goal(goal_xy, cfg.goal_snap_radius_m)
     rows.append(("path extraction", median_ms(lambda: field.path_to_cell(goal_rc), args.repeats)))
     raw = field.path_to_cell(goal_rc)
     rows.append(("path simplification", median_ms(lambda: simplify_path(raw, grid, cfg),
                                                   args.repeats)))
-    rows.append(("frontier search", median_ms(lambda: find_frontiers(grid, field,
-                                                                      FrontierConfig()),
-                                              args.repeats)))
+    field.length_m  # noqa: B018  (frontier search below uses the cached lengths)
+    rows.append(("frontier search (lengths cached)", median_ms(
+        lambda: find_frontiers(grid, field, FrontierConfig()), args.repeats)))
+    nav_cost = Navigator(cfg, robot)
+    rows.append(("path_cost_from + 5 target queries", median_ms(
+        lambda: [nav_cost.path_cost_from(np.array([5.0, 2.0, 0.0]), grid)(xy)
+                 for xy in ([25, 28], [15, 15], [5, 28], [28, 2], [12, 5])], args.repeats)))
     nav = Navigator(cfg, robot)
     nav.set_goal(goal_xy)
     T = np.array([5.0, 2.0, np.pi / 2])

@@ -74,10 +74,10 @@ class SlamConfig(_Section):
     icp_max_rmse_m: float = Field(0.08, gt=0.0)
     prior_sigma_xy_m: float = Field(0.01, gt=0.0)
     prior_sigma_theta_rad: float = Field(0.01, gt=0.0)
-    odom_sigma_xy_per_m: float = Field(0.1, gt=0.0)
-    odom_sigma_theta_per_rad: float = Field(0.1, gt=0.0)
-    odom_sigma_floor_xy_m: float = Field(0.02, gt=0.0)
-    odom_sigma_floor_theta_rad: float = Field(0.02, gt=0.0)
+    odom_sigma_xy_per_m: float = Field(0.2, gt=0.0)
+    odom_sigma_theta_per_rad: float = Field(0.5, gt=0.0)
+    odom_sigma_floor_xy_m: float = Field(0.05, gt=0.0)
+    odom_sigma_floor_theta_rad: float = Field(0.05, gt=0.0)
     loop_search_radius_m: float = Field(3.0, gt=0.0)
     loop_exclude_recent: int = Field(15, ge=1)
     loop_min_fitness: float = Field(0.7, ge=0.0, le=1.0)
@@ -95,7 +95,7 @@ class SlamConfig(_Section):
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
     loop_max_candidates: int = Field(3, ge=1)  # ICP-verify at most this many per keyframe
     loop_candidate_sigmas: float = Field(3.0, gt=0.0)  # search radius += this * position std
-    loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
+    loop_submap_half_width: int = Field(5, ge=0)  # candidate submap: keyframes j-w .. j+w
     loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
     loop_overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test
     loop_correspondence_m: float = Field(2.0, gt=0.0)  # first (coarsest) loop ICP distance

@@ -113,7 +113,7 @@ class Navigator:
             if cell is None:
                 return float("inf")
             snap_m = float(np.hypot(*(grid.cell_to_world(cell)[0] - xy)))
-            return float(field.length_m[cell[0], cell[1]]) + snap_m
+            return field.length_to_cell(cell) + snap_m
 
         return cost
 

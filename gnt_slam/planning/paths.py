@@ -8,6 +8,7 @@ choice (GNT gaps, frontiers) and predecessors for the path to any goal.
 from __future__ import annotations
 
 import logging
+from functools import cached_property
 
 import numpy as np
 from scipy import sparse
@@ -48,14 +49,15 @@ class GridGraph:
         self.node_of[flat] = np.arange(n, dtype=np.int32)
         offsets = _NEIGHBOURS_RC[:, 0] * self._stride + _NEIGHBOURS_RC[:, 1]
         nb = self.node_of[flat[:, None] + offsets[None, :]]  # (N, 8)
-        valid = nb >= 0
+        # a missing neighbour becomes a self-loop: harmless to Dijkstra, and every row keeps
+        # exactly 8 entries, so the CSR arrays are the (N, 8) table itself
+        own = np.arange(n, dtype=np.int32)[:, None]
+        nb = np.where(nb >= 0, nb, own)
         factor = cost_factor(grid, config)[self.cells_rc[:, 0], self.cells_rc[:, 1]]
         step_m = grid.resolution_m * np.hypot(*_NEIGHBOURS_RC.T)
-        src, k = np.nonzero(valid)  # row-major: grouped by source node, as CSR wants
-        dst = nb[src, k]
-        wt = step_m[k] * 0.5 * (factor[src] + factor[dst])
-        indptr = np.concatenate([[0], np.cumsum(valid.sum(axis=1))]).astype(np.int32)
-        self.csr = sparse.csr_matrix((wt, dst, indptr), shape=(n, n))
+        wt = step_m[None, :] * 0.5 * (factor[:, None] + factor[nb])
+        indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
+        self.csr = sparse.csr_matrix((wt.ravel(), nb.ravel(), indptr), shape=(n, n))
 
     def node(self, cell_rc) -> int:
         return int(self.node_of[(cell_rc[0] + 1) * self._stride + cell_rc[1] + 1])
@@ -79,33 +81,40 @@ def _tree_lengths_m(pred: np.ndarray, cells_rc: np.ndarray, resolution_m: float)
 
 
 class DistanceField:
-    """Dijkstra from one start: path length [m] to every cell (inf if unreachable)."""
+    """Dijkstra from one start: cost and (lazily) path length [m] to every cell, inf where
+    unreachable; predecessors give the path to any reached cell."""
 
     def __init__(self, grid: OccupancyGrid, config: PlanningConfig, start_xy: np.ndarray,
                  graph: GridGraph | None = None):
         self.grid = grid
         self.start_xy = np.asarray(start_xy, dtype=float).reshape(2)
-        self.length_m = np.full(grid.shape, np.inf)  # geometric path length
         self.cost = np.full(grid.shape, np.inf)  # what Dijkstra minimised (wall penalty)
-        self._pred_rc = np.full((*grid.shape, 2), -1, dtype=np.int64)
         self.start_rc = _escape_cell(grid, config, self.start_xy)
+        self._graph = graph
+        self._pred = np.zeros(0, dtype=np.int32)
+        self._escape_m = 0.0
         if self.start_rc is None:
             log.debug("no traversable cell within %.2f m of %s", config.escape_radius_m,
                       self.start_xy)
             return
-        graph = GridGraph(grid, config) if graph is None else graph
+        self._graph = graph = GridGraph(grid, config) if graph is None else graph
         cost, pred = dijkstra(graph.csr, directed=True, indices=graph.node(self.start_rc),
                               return_predecessors=True)
-        pred = pred.astype(np.int64)
-        escape_m = float(np.hypot(*(grid.cell_to_world(self.start_rc)[0] - self.start_xy)))
-        lengths = _tree_lengths_m(pred, graph.cells_rc, grid.resolution_m) + escape_m
-        reached = np.isfinite(cost)
-        rows, cols = graph.cells_rc[reached].T
-        self.cost[rows, cols] = cost[reached]
-        self.length_m[rows, cols] = lengths[reached]
-        has_pred = reached & (pred >= 0)
-        self._pred_rc[graph.cells_rc[has_pred, 0], graph.cells_rc[has_pred, 1]] = (
-            graph.cells_rc[pred[has_pred]])
+        self._pred = pred.astype(np.int32)
+        self._escape_m = float(np.hypot(*(grid.cell_to_world(self.start_rc)[0] - start_xy)))
+        self.cost[graph.cells_rc[:, 0], graph.cells_rc[:, 1]] = cost
+
+    @cached_property
+    def length_m(self) -> np.ndarray:
+        """(H, W) geometric length [m] of the least-cost path to each cell (inf unreached)."""
+        out = np.full(self.grid.shape, np.inf)
+        if self.start_rc is None:
+            return out
+        cells_rc = self._graph.cells_rc
+        lengths = _tree_lengths_m(self._pred, cells_rc, self.grid.resolution_m) + self._escape_m
+        reached = np.isfinite(self.cost[cells_rc[:, 0], cells_rc[:, 1]])
+        out[cells_rc[reached, 0], cells_rc[reached, 1]] = lengths[reached]
+        return out
 
     @property
     def valid(self) -> bool:
@@ -130,21 +139,27 @@ class DistanceField:
         if len(cells) == 0:
             return None
         gap_m = np.hypot(*(grid.cell_to_world(cells) - np.asarray(goal_xy)).T)
-        ok = np.isfinite(self.length_m[cells[:, 0], cells[:, 1]]) & (gap_m <= radius_m + 1e-9)
+        ok = np.isfinite(self.cost[cells[:, 0], cells[:, 1]]) & (gap_m <= radius_m + 1e-9)
         if not ok.any():
             return None
         return cells[ok][np.argmin(gap_m[ok])]
 
+    def length_to_cell(self, cell_rc: np.ndarray) -> float:
+        """Path length [m] to one cell: from the full field if computed, else by walking the
+        path (cheap for a few targets)."""
+        if "length_m" in self.__dict__ or not np.isfinite(self.cost[cell_rc[0], cell_rc[1]]):
+            return float(self.length_m[cell_rc[0], cell_rc[1]])
+        path_xy = self.path_to_cell(cell_rc)
+        return float(np.hypot(*np.diff(path_xy, axis=0).T).sum())
+
     def path_to_cell(self, goal_rc: np.ndarray) -> np.ndarray:
         """(K, 2) map-frame path: start point, escape cell, ..., goal cell centre."""
-        r, c = int(goal_rc[0]), int(goal_rc[1])
-        if not np.isfinite(self.length_m[r, c]):
+        if not np.isfinite(self.cost[goal_rc[0], goal_rc[1]]):
             return np.zeros((0, 2))
-        chain = [(r, c)]
-        while self._pred_rc[r, c, 0] >= 0:  # walk the predecessor tree (path cells only)
-            r, c = (int(v) for v in self._pred_rc[r, c])
-            chain.append((r, c))
-        cells = np.array(chain[::-1])
+        chain = [self._graph.node(goal_rc)]
+        while self._pred[chain[-1]] >= 0:  # walk the predecessor tree (path cells only)
+            chain.append(int(self._pred[chain[-1]]))
+        cells = self._graph.cells_rc[chain[::-1]]
         return np.vstack([self.start_xy, self.grid.cell_to_world(cells)])
 
 

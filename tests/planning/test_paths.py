@@ -122,3 +122,15 @@ def test_unreachable_and_outside(scene, planning_config):
     # a goal just inside the inflation snaps onto a reachable cell nearby
     cell = field.snap_goal(np.array([0.2, 5.0]), 0.6)
     assert cell is not None and grid.traversable[cell[0], cell[1]]
+
+
+def test_walked_length_equals_pointer_jumping_field(scene, planning_config):
+    grid = _walled_room(scene, planning_config)
+    start_xy = np.array([2.0, 2.0])
+    rng = np.random.default_rng(7)
+    cells = grid.world_to_cell(rng.uniform(0.5, 9.5, size=(20, 2)))
+    walked = [DistanceField(grid, planning_config, start_xy).length_to_cell(c) for c in cells]
+    field = DistanceField(grid, planning_config, start_xy)
+    full = [field.length_m[r, c] for r, c in cells]
+    assert np.allclose(walked, full, equal_nan=True)
+    assert np.isfinite(full).sum() >= 15

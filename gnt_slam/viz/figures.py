@@ -1,0 +1,125 @@
+"""Run-folder figures: the paper's Fig. 5 view (map, gaps, tree) and coverage curves."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import networkx as nx  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from gnt_slam.explore.recorder import Snapshot  # noqa: E402
+from gnt_slam.viz.gaps import GapSnapshot, draw_gap_snapshot  # noqa: E402
+from gnt_slam.viz.tree import draw_tree  # noqa: E402
+
+TRUE_WALL_COLOUR = "0.85"
+TRUE_TRAJECTORY_COLOUR = "0.55"
+GOAL_COLOUR = "tab:purple"
+STRATEGY_COLOURS = {"gnt": "tab:blue", "frontier": "tab:orange"}
+FIG_DPI = 110
+
+
+def draw_true_walls(ax: Axes, segments_xy: np.ndarray) -> list:
+    """The true world, faintly, for the reader (the robot never sees it)."""
+    xs = np.column_stack([segments_xy[:, 0], segments_xy[:, 2], np.full(len(segments_xy), np.nan)])
+    ys = np.column_stack([segments_xy[:, 1], segments_xy[:, 3], np.full(len(segments_xy), np.nan)])
+    return ax.plot(xs.ravel(), ys.ravel(), color=TRUE_WALL_COLOUR, linewidth=2.0, zorder=0)
+
+
+def draw_mission_view(
+    ax_map: Axes, ax_tree: Axes | None, snap: Snapshot, segments_xy: np.ndarray | None = None,
+    goal_xy: np.ndarray | None = None, robot_radius_m: float = 0.2, title: str = "",
+) -> list:
+    """One Fig. 5 panel: point map, trajectory, robot, tracked gaps, detections; tree beside."""
+    artists = [] if segments_xy is None else draw_true_walls(ax_map, segments_xy)
+    gap_snap = GapSnapshot(
+        points_xy=snap.points_map_xy, trajectory_xy=snap.trajectory_map_xy.reshape(-1, 2),
+        T_map_robot=snap.T_map_robot, gaps=snap.gaps, detections=snap.detections,
+        title=title or f"step {snap.step}: {snap.target or 'idle'}",
+    )
+    artists += draw_gap_snapshot(ax_map, gap_snap, robot_radius_m)
+    if goal_xy is not None:
+        artists += ax_map.plot(*goal_xy, "*", color=GOAL_COLOUR, markersize=12, label="goal")
+    if ax_tree is not None:
+        ax_tree.set_axis_off()
+        if snap.tree:
+            graph = nx.node_link_graph(snap.tree, directed=True, edges="edges")
+            artists += draw_tree(ax_tree, graph, chased=snap.chased_id)
+        ax_tree.set_title("Gap Navigation Tree")
+    return artists
+
+
+def mission_figure(mission, snap: Snapshot | None = None) -> Figure:
+    snap = snap or mission.recorder.snapshots[-1]
+    fig, (ax_map, ax_tree) = plt.subplots(
+        1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.6, 1.0]}
+    )
+    goal = next((r.goal_xy for r in reversed(mission.recorder.steps) if r.step <= snap.step), None)
+    draw_mission_view(
+        ax_map, ax_tree, snap, mission.world.segments_xy, goal, mission.config.sim.robot.radius_m
+    )
+    true_xy = mission.recorder.array("T_world_robot")[: snap.step + 1, :2]
+    ax_map.plot(true_xy[:, 0], true_xy[:, 1], ":", color=TRUE_TRAJECTORY_COLOUR, label="true path")
+    record = mission.recorder.steps[min(snap.step, len(mission.recorder.steps) - 1)]
+    ex = mission.config.explore
+    ax_map.set_title(
+        f"{mission.world.name} / {ex.strategy} / {ex.mapping}: step {snap.step}, "
+        f"{snap.target or 'idle'}, coverage {record.coverage:.2f}"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def save_final_figure(path: Path, mission) -> Path:
+    """figures/final.png: the last snapshot of the mission in the style of the paper's Fig. 5."""
+    if not mission.recorder.snapshots:
+        mission.recorder.snapshots.append(
+            mission.snapshot(mission.state.step - 1, mission.mapper.T_map_robot, _no_decision())
+        )
+    fig = mission_figure(mission)
+    fig.savefig(path, dpi=FIG_DPI)
+    plt.close(fig)
+    return path
+
+
+def _no_decision():
+    from gnt_slam.explore.base import Decision
+
+    return Decision(None)
+
+
+def draw_coverage_curves(ax: Axes, runs: Sequence[dict]) -> list:
+    """Coverage against true path length, one line per run, coloured by strategy."""
+    artists, labelled = [], set()
+    for m in runs:
+        curve = np.asarray(m["coverage_curve"], dtype=float).reshape(-1, 2)
+        strategy = m.get("label", m["strategy"])
+        colour = STRATEGY_COLOURS.get(m["strategy"], "0.3")
+        label = None if strategy in labelled else strategy
+        labelled.add(strategy)
+        artists += ax.plot(curve[:, 0], curve[:, 1], color=colour, label=label, linewidth=1.2)
+    for level in (0.9, 0.95):
+        artists.append(ax.axhline(level, color="0.8", linestyle="--", linewidth=0.8))
+    ax.set_xlabel("path length [m]")
+    ax.set_ylabel("coverage (fraction of reachable free area)")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    if labelled:
+        ax.legend(loc="lower right")
+    return artists
+
+
+def save_coverage_figure(path: Path, runs: Sequence[dict], title: str = "") -> Path:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    draw_coverage_curves(ax, runs)
+    ax.set_title(title or (runs[0]["world"] if runs else ""))
+    fig.tight_layout()
+    fig.savefig(path, dpi=FIG_DPI)
+    plt.close(fig)
+    return path
