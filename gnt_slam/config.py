@@ -95,7 +95,7 @@ class SlamConfig(_Section):
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
     loop_max_candidates: int = Field(3, ge=1)  # ICP-verify at most this many per keyframe
     loop_candidate_sigmas: float = Field(3.0, gt=0.0)  # search radius += this * position std
-    loop_submap_half_width: int = Field(5, ge=0)  # candidate submap: keyframes j-w .. j+w
+    loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
     loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
     loop_overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test
     loop_correspondence_m: float = Field(2.0, gt=0.0)  # first (coarsest) loop ICP distance
@@ -134,6 +134,7 @@ class GntConfig(_Section):
     seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)  # seen share of the wedge
     warmup_steps: int = Field(5, ge=0)  # is_complete() False before this many applies
     wedge_spacing_m: float = Field(0.2, gt=0.0)  # sample spacing of occluded_wedge_points
+    wedge_depth_m: float = Field(2.0, gt=0.0)  # how far past the tangent point the wedge reaches
 
 
 class PlanningConfig(_Section):
@@ -141,7 +142,7 @@ class PlanningConfig(_Section):
     inflation_margin_m: float = Field(0.1, ge=0.0)
     lookahead_m: float = Field(0.5, gt=0.0)
     goal_tolerance_m: float = Field(0.3, gt=0.0)
-    viewpoint_offset_m: float = Field(0.6, gt=0.0)
+    viewpoint_offset_m: float = Field(1.0, gt=0.0)
     replan_goal_shift_m: float = Field(0.3, gt=0.0)
     stuck_time_s: float = Field(10.0, gt=0.0)
     blacklist_radius_m: float = Field(0.5, gt=0.0)

@@ -37,6 +37,19 @@ def clamp_information(info_icp: np.ndarray, info_floor: np.ndarray) -> np.ndarra
     return (V * w) @ V.T
 
 
+def fuse_with_odometry(T_icp: np.ndarray, info_icp: np.ndarray, T_odom: np.ndarray,
+                       info_odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Information-weighted fusion of the ICP and odometry increments (two Gaussian
+    measurements of the same relative pose, linearised at the ICP value):
+    I = I_icp + I_odom,  delta = I^-1 I_odom (T_icp^-1 T_odom),  T = T_icp Exp(delta).
+    Along a direction ICP cannot see (a corridor) the result follows odometry."""
+    info = info_icp + info_odom
+    d = between(T_icp, T_odom)
+    d[2] = wrap_angle(d[2])
+    delta = np.linalg.solve(info, info_odom @ d)
+    return compose(T_icp, delta), 0.5 * (info + info.T)
+
+
 class SlamMapper(KeyframeMapperBase):
     """Pose-graph SLAM behind the Mapper protocol."""
 
@@ -69,9 +82,9 @@ class SlamMapper(KeyframeMapperBase):
         with self._timed("icp"):  # stage 2: register
             result = self._register_to_submap(points_robot_xy, T_i_j_odom)
         if self._icp_ok(result, T_i_j_odom, cov_odom):
-            T_i_j = result.T_target_source
-            info = clamp_information(self._edge_information(result.covariance),
-                                     np.linalg.inv(cov_odom))
+            T_i_j, info = fuse_with_odometry(result.T_target_source,
+                                             self._edge_information(result.covariance),
+                                             T_i_j_odom, np.linalg.inv(cov_odom))
             kind = EdgeKind.ICP
         else:
             self.stats.icp_fallbacks += 1
