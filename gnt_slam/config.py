@@ -155,7 +155,7 @@ class PlanningConfig(_Section):
     wall_penalty: float = Field(2.0, ge=0.0)  # extra cost factor at the inflation boundary
     wall_penalty_distance_m: float = Field(0.3, ge=0.0)  # penalty fades to 0 this far out
     escape_radius_m: float = Field(0.6, ge=0.0)  # start inside inflation: nearest free cell
-    goal_snap_radius_m: float = Field(0.6, ge=0.0)  # goals in inflation/unknown snap this far
+    goal_snap_radius_m: float = Field(1.5, ge=0.0)  # goals in inflation/unknown snap this far
     shortcut_max_m: float = Field(8.0, gt=0.0)  # longest line-of-sight shortcut tested
     # controller and navigator
     rotate_in_place_rad: float = Field(0.8, gt=0.0)  # heading error above which to turn on spot

@@ -130,7 +130,7 @@ def parse_worlds(spec: str) -> list[tuple[str, str]]:
             continue
         path = resolve_world_path(item)  # WorldError for unknown names and missing files
         is_file = item.endswith((".yaml", ".yml")) or Path(item).exists()
-        worlds.append((str(path) if is_file else item, path.stem))
+        worlds.append((str(path.resolve()) if is_file else item, path.stem))
     keys = [k for _, k in worlds]
     duplicates = sorted({k for k in keys if keys.count(k) > 1})
     if duplicates:
