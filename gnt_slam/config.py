@@ -74,10 +74,14 @@ class SlamConfig(_Section):
     icp_max_rmse_m: float = Field(0.08, gt=0.0)
     prior_sigma_xy_m: float = Field(0.01, gt=0.0)
     prior_sigma_theta_rad: float = Field(0.01, gt=0.0)
-    odom_sigma_xy_per_m: float = Field(0.2, gt=0.0)
-    odom_sigma_theta_per_rad: float = Field(0.5, gt=0.0)
-    odom_sigma_floor_xy_m: float = Field(0.05, gt=0.0)
-    odom_sigma_floor_theta_rad: float = Field(0.05, gt=0.0)
+    # odometry factor: the four-alpha model (OdometryNoiseConfig) applied to the keyframe
+    # increment [rot std = a1 |rot| + a2 trans; trans std = a3 trans + a4 (|rot1| + |rot2|)]
+    odom_alpha1: float = Field(0.05, ge=0.0)  # [rad/rad]
+    odom_alpha2: float = Field(0.02, ge=0.0)  # [rad/m]
+    odom_alpha3: float = Field(0.05, ge=0.0)  # [m/m]
+    odom_alpha4: float = Field(0.01, ge=0.0)  # [m/rad]
+    odom_sigma_floor_xy_m: float = Field(0.005, gt=0.0)
+    odom_sigma_floor_theta_rad: float = Field(0.002, gt=0.0)
     loop_search_radius_m: float = Field(3.0, gt=0.0)
     loop_exclude_recent: int = Field(15, ge=1)
     loop_min_fitness: float = Field(0.7, ge=0.0, le=1.0)
@@ -91,6 +95,10 @@ class SlamConfig(_Section):
     icp_covariance_inflation: float = Field(20.0, ge=1.0)  # correlated-residual factor
     icp_min_sigma_xy_m: float = Field(0.01, gt=0.0)  # added in quadrature: unmodelled
     icp_min_sigma_theta_rad: float = Field(0.005, gt=0.0)  # errors (timing, beams)
+    # degeneracy (a featureless corridor): translation eigenvalue of J^T J / N below this -> the
+    # ICP estimate keeps the seed along that direction and gets icp_degenerate_sigma_m there
+    icp_degeneracy_eigenvalue: float = Field(0.04, ge=0.0)
+    icp_degenerate_sigma_m: float = Field(10.0, gt=0.0)
     submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
     loop_max_candidates: int = Field(3, ge=1)  # ICP-verify at most this many per keyframe

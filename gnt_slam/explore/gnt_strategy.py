@@ -97,6 +97,7 @@ class GntStrategy:
         self._skipped_xy: list[np.ndarray] = []  # where chases failed (ids change on split/merge)
         self._pushes: dict[int, int] = {}
         self._chase_start_step = 0
+        self._goal_offset: np.ndarray | None = None  # chase viewpoint relative to the gap
 
     # --- map-aware primitives: what fraction of a gap's hidden wedge has the map seen? -----
     def _seen_fraction(self, ctx: DecisionContext):
@@ -114,6 +115,14 @@ class GntStrategy:
     def _viewpoint(self, gap: TrackedGap, robot_xy: np.ndarray) -> np.ndarray:
         along_m = self._planning.viewpoint_offset_m * (1.0 + self._pushes.get(gap.id, 0))
         return gap_viewpoint(gap, robot_xy, along_m, self._aside_m)
+
+    def _chase_goal(self, gap: TrackedGap, robot_xy: np.ndarray) -> np.ndarray:
+        """The viewpoint is fixed relative to the tangent point when a chase starts (or is
+        pushed further), so it follows the filtered gap but not the robot's own motion: near
+        the corner the ray robot -> gap turns sideways and a re-derived viewpoint would swing."""
+        if self._goal_offset is None:
+            self._goal_offset = self._viewpoint(gap, robot_xy) - gap.mean_xy
+        return gap.mean_xy + self._goal_offset
 
     def _needs_chase(self, gap_id: int) -> bool:
         """The gap is, or hides, a non-primitive leaf."""
@@ -143,6 +152,7 @@ class GntStrategy:
         elif ctx.nav_status == NavStatus.REACHED:
             # the viewpoint is reached but the gap is still there: look further round it
             self._pushes[self.target] = self._pushes.get(self.target, 0) + 1
+            self._goal_offset = None
             if self._pushes[self.target] > self.MAX_PUSHES:
                 self._give_up(gap, "still there after looking round it")
 
@@ -164,10 +174,10 @@ class GntStrategy:
 
             self.target = self.tree.next_target(cost, skip=frozenset(self.skip))
             self._chase_start_step = ctx.step
+            self._goal_offset = None
             if self.target is None:
                 if self.tree.applies < self._gnt_config.warmup_steps:
                     return Decision(None, target="waiting for gaps")
                 return Decision(None, done=True, complete=self.tree.is_complete())
         gap = gaps[self.target]
-        goal = self._viewpoint(gap, robot_xy)
-        return Decision(goal, target=f"gap {self.target}")
+        return Decision(self._chase_goal(gap, robot_xy), target=f"gap {self.target}")

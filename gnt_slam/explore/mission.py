@@ -79,7 +79,9 @@ class Mission:
         self._obs = self.sim.reset()
         robot = config.sim.robot
         self._spin_steps = (
-            math.ceil(2 * math.pi / (robot.max_omega_radps * config.sim.dt_s)) if ex.look_around else 0
+            math.ceil(2 * math.pi / (robot.max_omega_radps * config.sim.dt_s))
+            if ex.look_around
+            else 0
         )
 
     @contextmanager

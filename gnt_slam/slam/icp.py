@@ -23,7 +23,7 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
-from gnt_slam.geometry import from_matrix, rotation, to_matrix
+from gnt_slam.geometry import between, compose, from_matrix, rotation, to_matrix
 from gnt_slam.slam.point_map import to_o3d
 
 log = logging.getLogger(__name__)
@@ -43,6 +43,7 @@ class IcpResult:
     fitness: float  # fraction of source points with a correspondence
     rmse_m: float  # RMS point-to-plane residual of the final correspondences
     n_correspondences: int
+    degenerate: bool = False  # a translation direction was unobservable (kept from the seed)
 
     @property
     def information(self) -> np.ndarray:
@@ -109,10 +110,19 @@ def register_planar(
     normal_neighbours: int = 10,
     sigma_floor_m: float = 0.01,
     covariance_inflation: float = 1.0,
+    degeneracy_eigenvalue: float = 0.0,
+    degenerate_sigma_m: float = 10.0,
 ) -> IcpResult:
     """Point-to-plane ICP of ``source_xy`` (its own frame) onto ``target_xy``, seeded with
     ``T_init`` = T_target_source; returns the planar result and its covariance.
-    ``max_correspondence_m`` may be a decreasing list (coarse-to-fine stages)."""
+    ``max_correspondence_m`` may be a decreasing list (coarse-to-fine stages).
+
+    Degeneracy (Zhang et al., "On degeneracy of optimization-based state estimation", ICRA
+    2016): if the smallest eigenvalue of the translation block of J^T J / N (the mean outer
+    product of the body-frame normals) is below ``degeneracy_eigenvalue``, the match cannot see
+    that direction v (a featureless corridor) and ICP's motion along v is noise. The estimate then
+    keeps the seed's component along v and the covariance gets ``degenerate_sigma_m``^2 v v^T,
+    so in the factor graph odometry decides along v and ICP across it."""
     source_xy = np.asarray(source_xy, dtype=float).reshape(-1, 2)
     target_xy = np.asarray(target_xy, dtype=float).reshape(-1, 2)
     if len(source_xy) < 3 or len(target_xy) < 3:
@@ -135,12 +145,29 @@ def register_planar(
     pairs = np.asarray(result.correspondence_set, dtype=int).reshape(-1, 2)
     if len(pairs) < 3:
         return IcpResult(T, np.eye(3) * 1e6, float(result.fitness), np.inf, len(pairs))
+    v = _degenerate_direction(target_normals_xy[pairs[:, 1]], T[2], degeneracy_eigenvalue)
+    if v is not None:  # keep the seed along v: T = T_init Exp(d - (v.d) v)
+        d = between(np.asarray(T_init, float), T)
+        d[:2] -= float(v @ d[:2]) * v
+        T = compose(np.asarray(T_init, float), d)
     cov, rmse_m = point_to_plane_covariance(
         source_xy, target_xy, target_normals_xy, T, pairs, sigma_floor_m, covariance_inflation
     )
     if not (np.all(np.isfinite(cov)) and np.isfinite(rmse_m)):
         return IcpResult(T, np.eye(3) * 1e6, 0.0, np.inf, len(pairs))
-    return IcpResult(T, cov, float(result.fitness), rmse_m, len(pairs))
+    if v is not None:
+        cov[:2, :2] += degenerate_sigma_m**2 * np.outer(v, v)
+    return IcpResult(T, cov, float(result.fitness), rmse_m, len(pairs), v is not None)
+
+
+def _degenerate_direction(normals_xy: np.ndarray, theta_rad: float,
+                          threshold: float) -> np.ndarray | None:
+    """Unit body-frame translation direction with eigenvalue of mean(n' n'^T) < threshold."""
+    if threshold <= 0.0 or len(normals_xy) == 0:
+        return None
+    n_body = normals_xy @ rotation(theta_rad)  # n' = R^T n, row-wise
+    w, V = np.linalg.eigh(n_body.T @ n_body / len(n_body))
+    return V[:, 0] if w[0] < threshold else None
 
 
 def overlap_fraction(

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from gnt_slam.config import SlamConfig
-from gnt_slam.geometry import between, wrap_angle
+from gnt_slam.geometry import between, rotation, wrap_angle
 from gnt_slam.slam.icp import IcpResult, overlap_fraction, register_planar
 
 log = logging.getLogger(__name__)
@@ -31,7 +31,9 @@ class LoopVerdict(StrEnum):
     LOW_FITNESS = "low_fitness"
     HIGH_RMSE = "high_rmse"
     LOW_OVERLAP = "low_overlap"
+    DEGENERATE = "degenerate"  # a direction unobservable (symmetric corridor): never trusted
     INCONSISTENT = "inconsistent"  # correction outside the chi-square gate
+    ROTATION = "rotation"  # rotation correction inconsistent with the relative estimate
 
 
 @dataclass
@@ -46,18 +48,39 @@ class LoopCheck:
     mahalanobis2: float
 
 
+def adjoint(T_a_b: np.ndarray) -> np.ndarray:
+    """SE(2) adjoint in GTSAM's Pose2 tangent order (x, y, theta): Exp(Ad_T xi) = T Exp(xi) T^-1."""
+    c, s = np.cos(T_a_b[2]), np.sin(T_a_b[2])
+    return np.array([[c, -s, T_a_b[1]], [s, c, -T_a_b[0]], [0.0, 0.0, 1.0]])
+
+
+def relative_covariance(T_map_i: np.ndarray, T_map_j: np.ndarray, cov_i: np.ndarray,
+                        cov_j: np.ndarray) -> np.ndarray:
+    """Covariance of T_i_j = T_i^-1 T_j in the body frame of j from the body-frame marginals of
+    i and j, ignoring their correlation (conservative along a chain): with right perturbations a,
+    b, T_i_j' = T_i_j Exp(b - Ad(T_j_i) a), so Sigma = Sigma_j + Ad Sigma_i Ad^T."""
+    A = adjoint(between(T_map_j, T_map_i))
+    S = cov_j + A @ cov_i @ A.T
+    return 0.5 * (S + S.T)
+
+
 def candidate_indices(
-    positions_map_xy: np.ndarray, j: int, cov_j: np.ndarray, config: SlamConfig
+    poses_map: np.ndarray, j: int, cov_j: np.ndarray, config: SlamConfig
 ) -> np.ndarray:
-    """Older keyframes near keyframe j, nearest first, at most ``loop_max_candidates``."""
+    """Older keyframes (excluding the ``loop_exclude_recent`` latest) whose position may be
+    within ``loop_search_radius_m`` of keyframe j given j's uncertainty: the 2-dof chi-square gate
+    d^T (R Sigma_j,xy R^T + r^2 I)^-1 d <= chi2.ppf(p, 2) on the map-frame position difference d
+    (Sigma_j: body-frame marginal of j). Most likely first, at most ``loop_max_candidates``."""
     n_old = j - config.loop_exclude_recent
     if n_old <= 0:
         return np.zeros(0, dtype=int)
-    sigma_xy_m = float(np.sqrt(max(np.linalg.eigvalsh(cov_j[:2, :2]).max(), 0.0)))
-    radius_m = config.loop_search_radius_m + config.loop_candidate_sigmas * sigma_xy_m
-    d_m = np.linalg.norm(positions_map_xy[:n_old] - positions_map_xy[j], axis=1)
-    near = np.flatnonzero(d_m <= radius_m)
-    return near[np.argsort(d_m[near])][: config.loop_max_candidates]
+    R = rotation(poses_map[j, 2])
+    r2 = config.loop_search_radius_m**2
+    S = R @ cov_j[:2, :2] @ R.T + r2 * np.eye(2)
+    d = poses_map[:n_old, :2] - poses_map[j, :2]
+    m2 = np.einsum("ni,ij,nj->n", d, np.linalg.inv(S), d)
+    near = np.flatnonzero(m2 <= chi2.ppf(config.loop_gate_probability, df=2))
+    return near[np.argsort(m2[near])][: config.loop_max_candidates]
 
 
 class LoopVerifier:
@@ -67,6 +90,8 @@ class LoopVerifier:
         self.config = config
         # 3-dof chi-square gate on the ICP correction of the relative estimate
         self.gate = float(chi2.ppf(config.loop_gate_probability, df=3))
+        # 1-dof gate on the rotation correction alone (|d_theta| / sigma_theta)
+        self.rotation_gate = float(np.sqrt(chi2.ppf(config.loop_gate_probability, df=1)))
 
     def verify(
         self,
@@ -89,6 +114,8 @@ class LoopVerifier:
             normal_neighbours=cfg.icp_normal_neighbours,
             sigma_floor_m=cfg.icp_sigma_floor_m,
             covariance_inflation=cfg.icp_covariance_inflation,
+            degeneracy_eigenvalue=cfg.icp_degeneracy_eigenvalue,
+            degenerate_sigma_m=cfg.icp_degenerate_sigma_m,
         )
         overlap = overlap_fraction(
             source_robot_xy, target_i_xy, result.T_target_source, cfg.loop_overlap_radius_m
@@ -97,12 +124,14 @@ class LoopVerifier:
         d[2] = wrap_angle(d[2])
         S = cov_relative + result.covariance
         m2 = float(d @ np.linalg.solve(S, d))  # d^T S^-1 d ~ chi2(3)
-        verdict = self._verdict(result, overlap, m2)
+        z_theta = abs(float(d[2])) / float(np.sqrt(S[2, 2]))
+        verdict = self._verdict(result, overlap, m2, z_theta)
         log.debug("loop %d-%d: %s fit=%.2f rmse=%.3f ov=%.2f m2=%.1f", i, j, verdict,
                   result.fitness, result.rmse_m, overlap, m2)
         return LoopCheck(i, j, verdict, result, overlap, m2)
 
-    def _verdict(self, result: IcpResult, overlap: float, m2: float) -> LoopVerdict:
+    def _verdict(self, result: IcpResult, overlap: float, m2: float,
+                 z_theta: float) -> LoopVerdict:
         cfg = self.config
         if result.fitness < cfg.loop_min_fitness:
             return LoopVerdict.LOW_FITNESS
@@ -110,6 +139,10 @@ class LoopVerifier:
             return LoopVerdict.HIGH_RMSE
         if overlap < cfg.loop_min_overlap:
             return LoopVerdict.LOW_OVERLAP
+        if result.degenerate:
+            return LoopVerdict.DEGENERATE
+        if z_theta > self.rotation_gate:
+            return LoopVerdict.ROTATION
         if m2 > self.gate:
             return LoopVerdict.INCONSISTENT
         return LoopVerdict.ACCEPTED

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 import numpy as np
 
 from gnt_slam.config import SlamConfig
-from gnt_slam.geometry import between, compose
+from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.scan import LaserScan
 from gnt_slam.slam.base import EdgeKind, GraphEdge, Keyframe, MapperStats
 from gnt_slam.slam.map_builder import KeyframeMap
@@ -24,14 +24,43 @@ from gnt_slam.slam.point_map import PointMap, voxel_downsample
 log = logging.getLogger(__name__)
 
 
+def _rot_trans_rot(T_i_j: np.ndarray) -> np.ndarray:
+    """[rot1, trans, rot2] of an increment (backwards motion: negative trans)."""
+    trans = float(np.hypot(T_i_j[0], T_i_j[1]))
+    rot1 = float(np.arctan2(T_i_j[1], T_i_j[0])) if trans > 1e-9 else 0.0
+    if abs(rot1) > np.pi / 2:
+        rot1, trans = float(wrap_angle(rot1 - np.pi)), -trans
+    return np.array([rot1, trans, float(wrap_angle(T_i_j[2] - rot1))])
+
+
+def _from_rot_trans_rot(u: np.ndarray) -> np.ndarray:
+    rot1, trans, rot2 = u
+    return np.array([trans * np.cos(rot1), trans * np.sin(rot1), rot1 + rot2])
+
+
 def odometry_covariance(T_i_j: np.ndarray, config: SlamConfig) -> np.ndarray:
-    """Diagonal covariance of an odometry increment (configured sigmas, floored):
-    sigma_xy = max(floor_xy, k_xy * d), sigma_theta = max(floor_theta, k_theta * |dtheta|)."""
-    d_m = float(np.hypot(T_i_j[0], T_i_j[1]))
-    sigma_xy_m = max(config.odom_sigma_floor_xy_m, config.odom_sigma_xy_per_m * d_m)
-    sigma_theta_rad = max(config.odom_sigma_floor_theta_rad,
-                          config.odom_sigma_theta_per_rad * abs(float(T_i_j[2])))
-    return np.diag([sigma_xy_m**2, sigma_xy_m**2, sigma_theta_rad**2])
+    """Covariance of an odometry increment T_i_j in GTSAM's Pose2 tangent at the measurement
+    (body frame of j, order x, y, theta): the four-alpha model on [rot1, trans, rot2],
+    rot std = a1 |rot| + a2 |trans|, trans std = a3 |trans| + a4 (|rot1| + |rot2|), propagated
+    through the (numerical) Jacobian of u -> Log(T(u0)^-1 T(u)), plus the configured floors."""
+    c = config
+    u0 = _rot_trans_rot(np.asarray(T_i_j, float))
+    r1, tr, r2 = np.abs(u0)
+    std = np.array([c.odom_alpha1 * r1 + c.odom_alpha2 * tr,
+                    c.odom_alpha3 * tr + c.odom_alpha4 * (r1 + r2),
+                    c.odom_alpha1 * r2 + c.odom_alpha2 * tr])
+    T0 = _from_rot_trans_rot(u0)
+    J = np.zeros((3, 3))
+    h = 1e-6
+    for k in range(3):
+        du = np.zeros(3)
+        du[k] = h
+        d = between(T0, _from_rot_trans_rot(u0 + du))
+        J[:, k] = d / h
+    cov = J @ np.diag(std**2) @ J.T
+    cov += np.diag([c.odom_sigma_floor_xy_m**2, c.odom_sigma_floor_xy_m**2,
+                    c.odom_sigma_floor_theta_rad**2])
+    return 0.5 * (cov + cov.T)
 
 
 class KeyframeMapperBase:

@@ -20,34 +20,17 @@ from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.scan import LaserScan
 from gnt_slam.slam.base import EdgeKind, Keyframe
 from gnt_slam.slam.icp import IcpResult, register_planar
-from gnt_slam.slam.loop_closure import LoopVerdict, LoopVerifier, candidate_indices
+from gnt_slam.slam.loop_closure import (
+    LoopVerdict,
+    LoopVerifier,
+    candidate_indices,
+    relative_covariance,
+)
 from gnt_slam.slam.map_builder import transform_many
 from gnt_slam.slam.mappers import KeyframeMapperBase, odometry_covariance
 from gnt_slam.slam.pose_graph import PoseGraph
 
 log = logging.getLogger(__name__)
-
-
-def clamp_information(info_icp: np.ndarray, info_floor: np.ndarray) -> np.ndarray:
-    """ICP information with its eigenvalues floored at the smallest eigenvalue of the odometry
-    information: along a degenerate direction (a corridor) ICP is no more certain than odometry
-    would be, and the factor stays well conditioned."""
-    w, V = np.linalg.eigh(0.5 * (info_icp + info_icp.T))
-    w = np.maximum(w, np.linalg.eigvalsh(info_floor).min())
-    return (V * w) @ V.T
-
-
-def fuse_with_odometry(T_icp: np.ndarray, info_icp: np.ndarray, T_odom: np.ndarray,
-                       info_odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Information-weighted fusion of the ICP and odometry increments (two Gaussian
-    measurements of the same relative pose, linearised at the ICP value):
-    I = I_icp + I_odom,  delta = I^-1 I_odom (T_icp^-1 T_odom),  T = T_icp Exp(delta).
-    Along a direction ICP cannot see (a corridor) the result follows odometry."""
-    info = info_icp + info_odom
-    d = between(T_icp, T_odom)
-    d[2] = wrap_angle(d[2])
-    delta = np.linalg.solve(info, info_odom @ d)
-    return compose(T_icp, delta), 0.5 * (info + info.T)
 
 
 class SlamMapper(KeyframeMapperBase):
@@ -81,18 +64,21 @@ class SlamMapper(KeyframeMapperBase):
         cov_odom = odometry_covariance(T_i_j_odom, cfg)
         with self._timed("icp"):  # stage 2: register
             result = self._register_to_submap(points_robot_xy, T_i_j_odom)
-        if self._icp_ok(result, T_i_j_odom, cov_odom):
-            T_i_j, info = fuse_with_odometry(result.T_target_source,
-                                             self._edge_information(result.covariance),
-                                             T_i_j_odom, np.linalg.inv(cov_odom))
-            kind = EdgeKind.ICP
+        T_map_i = self.keyframes[i].T_map_robot
+        icp_ok = self._icp_ok(result, T_i_j_odom, cov_odom)
+        # stage 3: back end. Odometry and ICP are independent measurements of the same increment:
+        # both enter as factors and iSAM2 fuses them (along a corridor ICP's covariance is large
+        # and odometry decides; across it and in rotation ICP dominates).
+        self.graph.add_pose(j, compose(T_map_i, result.T_target_source if icp_ok else T_i_j_odom))
+        info_odom = np.linalg.inv(cov_odom)
+        self.graph.add_between(i, j, T_i_j_odom, info_odom)
+        self._add_edge(i, j, T_i_j_odom, info_odom, EdgeKind.ODOMETRY)
+        if icp_ok:
+            info_icp = self._edge_information(result.covariance)
+            self.graph.add_between(i, j, result.T_target_source, info_icp)
+            self._add_edge(i, j, result.T_target_source, info_icp, EdgeKind.ICP)
         else:
             self.stats.icp_fallbacks += 1
-            T_i_j, info, kind = T_i_j_odom, np.linalg.inv(cov_odom), EdgeKind.ODOMETRY
-        T_map_i = self.keyframes[i].T_map_robot
-        self.graph.add_pose(j, compose(T_map_i, T_i_j))  # stage 3: back end
-        self.graph.add_between(i, j, T_i_j, info)
-        self._add_edge(i, j, T_i_j, info, kind)
         with self._timed("isam2"):
             self.graph.update()
         return self.graph.estimate(j)
@@ -116,7 +102,9 @@ class SlamMapper(KeyframeMapperBase):
         return register_planar(source_xy, target_xy, T_guess, max_corr_m, cfg.icp_max_iterations,
                                normal_neighbours=cfg.icp_normal_neighbours,
                                sigma_floor_m=cfg.icp_sigma_floor_m,
-                               covariance_inflation=cfg.icp_covariance_inflation)
+                               covariance_inflation=cfg.icp_covariance_inflation,
+                               degeneracy_eigenvalue=cfg.icp_degeneracy_eigenvalue,
+                               degenerate_sigma_m=cfg.icp_degenerate_sigma_m)
 
     def _icp_ok(self, result: IcpResult, T_i_j_odom: np.ndarray, cov_odom: np.ndarray) -> bool:
         if result.fitness < self.config.icp_min_fitness:
@@ -125,7 +113,8 @@ class SlamMapper(KeyframeMapperBase):
             return False
         d = between(T_i_j_odom, result.T_target_source)
         d[2] = wrap_angle(d[2])
-        return float(d @ np.linalg.solve(cov_odom, d)) <= self._odom_gate  # d^T S^-1 d
+        S = cov_odom + result.covariance
+        return float(d @ np.linalg.solve(S, d)) <= self._odom_gate  # d^T S^-1 d
 
     def _submap(self, indices, frame: int) -> np.ndarray:
         """Points of the given keyframes in the frame of keyframe ``frame``."""
@@ -152,14 +141,15 @@ class SlamMapper(KeyframeMapperBase):
     def _search_loops(self, kf: Keyframe) -> int:
         j = kf.index
         cov_j = self.graph.marginal_covariance(j)
-        positions = np.array([k.T_map_robot[:2] for k in self.keyframes])
+        poses = np.array([k.T_map_robot for k in self.keyframes])
         accepted = 0
-        for i in candidate_indices(positions, j, cov_j, self.config):
+        for i in candidate_indices(poses, j, cov_j, self.config):
             i = int(i)
             w = self.config.loop_submap_half_width
             target_xy = self._submap(range(i - w, i + w + 1), i)
             T_i_j_guess = between(self.keyframes[i].T_map_robot, kf.T_map_robot)
-            cov_rel = cov_j + self.graph.marginal_covariance(i)  # conservative (no correlation)
+            cov_rel = relative_covariance(self.keyframes[i].T_map_robot, kf.T_map_robot,
+                                          self.graph.marginal_covariance(i), cov_j)
             check = self.verifier.verify(i, j, kf.points_robot_xy, target_xy, T_i_j_guess,
                                          cov_rel)
             self.loop_checks.append(check)

@@ -1,0 +1,122 @@
+"""End to end through the CLI: `gnt-slam explore` on a small world writes a complete run folder."""
+
+import json
+
+import gtsam
+import numpy as np
+import open3d as o3d
+import pytest
+import yaml
+
+from gnt_slam.cli import main
+from gnt_slam.config import GntSlamConfig
+from gnt_slam.eval.coverage import coverage_from_trajectory
+from gnt_slam.explore import mission as mission_module
+from gnt_slam.explore.run import run_explore
+from gnt_slam.io.tum import read_tum
+from gnt_slam.world import load_world
+
+METRIC_TYPES = {
+    "world": str, "strategy": str, "mapping": str, "seed": int, "terminated": str,
+    "steps": int, "sim_time_s": float, "wall_time_s": float, "path_length_m": float,
+    "coverage": float, "coverage_curve": list, "collisions": int, "ate_rmse_m": float,
+    "ate_rmse_odom_m": float, "loop_closures": int, "keyframes": int, "gnt_nodes": int,
+    "gap_events": dict, "timing_ms": dict,
+}
+FILES = [
+    "config.yaml", "metrics.json", "trajectory_gt.tum", "trajectory_est.tum",
+    "trajectory_odom.tum", "pose_graph.g2o", "map.ply", "map.pgm", "map.yaml",
+    "gnt_events.jsonl", "gnt_final.json", "figures/final.png", "figures/coverage.png",
+    "exploration.gif",
+]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "pc"
+    code = main([
+        "explore", "--world", "paper_corridor", "--strategy", "gnt", "--mapping", "slam",
+        "--seed", "1", "--max-steps", "150", "--out", str(out), "--gif",
+    ])
+    assert code == 0
+    return out
+
+
+def test_every_file_is_present(run_dir):
+    missing = [f for f in FILES if not (run_dir / f).is_file()]
+    assert not missing
+    assert not list(run_dir.parent.glob(".pc.tmp-*")), "temporary folder left behind"
+
+
+def test_metrics_keys_and_types(run_dir):
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    for key, kind in METRIC_TYPES.items():
+        assert isinstance(metrics[key], kind), key
+    assert metrics["terminated"] in ("complete", "max_steps", "stuck")
+    assert metrics["steps"] <= 150 and metrics["seed"] == 1
+    assert set(metrics["timing_ms"]) == {"sim", "slam", "gaps", "gnt", "planning"}
+    assert metrics["path_length_to_95_m"] is None or metrics["path_length_to_95_m"] > 0
+    assert 0.0 < metrics["coverage"] <= 1.0
+
+
+def test_files_parse(run_dir):
+    t_gt, poses_gt = read_tum(run_dir / "trajectory_gt.tum")
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert len(t_gt) == metrics["steps"] and np.all(np.diff(t_gt) > 0)
+    rows = np.loadtxt(run_dir / "trajectory_est.tum")
+    assert rows.shape == (metrics["keyframes"], 8)
+    assert np.allclose(rows[:, 3], 0.0)  # z = 0
+    assert np.allclose(np.linalg.norm(rows[:, 4:], axis=1), 1.0)  # unit quaternions
+    graph, initial = gtsam.readG2o(str(run_dir / "pose_graph.g2o"), False)
+    assert initial.size() == metrics["keyframes"]
+    assert graph.size() >= metrics["keyframes"] - 1
+    cloud = o3d.io.read_point_cloud(str(run_dir / "map.ply"))
+    assert len(cloud.points) > 100
+    meta = yaml.safe_load((run_dir / "map.yaml").read_text())
+    assert meta["image"] == "map.pgm" and meta["resolution"] > 0
+    events = [json.loads(line) for line in (run_dir / "gnt_events.jsonl").read_text().splitlines()]
+    assert events and all("step" in e and "kind" in e for e in events)
+    tree = json.loads((run_dir / "gnt_final.json").read_text())
+    assert "nodes" in tree and any(n["id"] == "root" for n in tree["nodes"])
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert config["seed"] == 1 and config["explore"]["max_steps"] == 150
+
+
+def test_coverage_recomputed_from_true_trajectory_matches(run_dir):
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    _, poses = read_tum(run_dir / "trajectory_gt.tum")
+    world = load_world("paper_corridor")
+    recomputed = coverage_from_trajectory(world, GntSlamConfig().sim.laser, poses)[-1]
+    assert abs(recomputed - metrics["coverage"]) <= 0.01
+
+
+def test_bad_world_is_one_line_and_exit_2(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("boundary: [[0, 0], [4, 0], [4, 4]]\n")  # open ring
+    code = main(["explore", "--world", str(bad), "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "bad.yaml" in err[0]
+    assert not (tmp_path / "run").exists()
+
+
+def test_bad_config_is_one_line_and_exit_2(tmp_path, capsys):
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("sim:\n  laser:\n    max_range_m: -1\n")
+    code = main(["explore", "--world", "paper_corridor", "--config", str(cfg)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cfg.yaml" in err[0] and "max_range_m" in err[0]
+
+
+def test_interrupted_run_still_writes_its_folder(tmp_path, monkeypatch):
+    real_step = mission_module.Mission.step
+
+    def step(self):
+        if self.state.step == 40:
+            raise KeyboardInterrupt
+        return real_step(self)
+
+    monkeypatch.setattr(mission_module.Mission, "step", step)
+    metrics = run_explore("paper_corridor", out_dir=tmp_path / "run", max_steps=100)
+    assert metrics["terminated"] == "interrupted" and metrics["steps"] == 40
+    saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert saved["terminated"] == "interrupted"
