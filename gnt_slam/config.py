@@ -71,7 +71,7 @@ class SlamConfig(_Section):
     icp_max_correspondence_m: float = Field(0.5, gt=0.0)
     icp_max_iterations: int = Field(50, ge=1)
     icp_min_fitness: float = Field(0.5, ge=0.0, le=1.0)
-    icp_max_rmse_m: float = Field(0.08, gt=0.0)
+    icp_max_rmse_m: float = Field(0.15, gt=0.0)
     prior_sigma_xy_m: float = Field(0.01, gt=0.0)
     prior_sigma_theta_rad: float = Field(0.01, gt=0.0)
     # odometry factor: the four-alpha model (OdometryNoiseConfig) applied to the keyframe
@@ -84,9 +84,9 @@ class SlamConfig(_Section):
     odom_sigma_floor_theta_rad: float = Field(0.002, gt=0.0)
     loop_search_radius_m: float = Field(3.0, gt=0.0)
     loop_exclude_recent: int = Field(15, ge=1)
-    loop_min_fitness: float = Field(0.7, ge=0.0, le=1.0)
+    loop_min_fitness: float = Field(0.6, ge=0.0, le=1.0)
     loop_max_rmse_m: float = Field(0.06, gt=0.0)
-    loop_min_overlap: float = Field(0.5, ge=0.0, le=1.0)
+    loop_min_overlap: float = Field(0.3, ge=0.0, le=1.0)
     loop_robust_kernel: str = Field("cauchy", pattern="^(huber|cauchy)$")
     loop_robust_k: float = Field(1.0, gt=0.0)
     # --- added by the SLAM helper (issue 3) ---
@@ -101,7 +101,7 @@ class SlamConfig(_Section):
     icp_degenerate_sigma_m: float = Field(10.0, gt=0.0)
     submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
-    loop_max_candidates: int = Field(3, ge=1)  # ICP-verify at most this many per keyframe
+    loop_max_candidates: int = Field(2, ge=1)  # ICP-verify at most this many per keyframe
     loop_candidate_sigmas: float = Field(3.0, gt=0.0)  # search radius += this * position std
     loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
     loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
@@ -111,6 +111,9 @@ class SlamConfig(_Section):
     icp_coarse_correspondence_m: float = Field(1.0, gt=0.0)  # front end: first stage
     loop_cooldown_keyframes: int = Field(3, ge=0)  # keyframes between loop searches after one
     log_grid_range_m: float = Field(30.0, gt=0.0)  # occupancy ray length for real logs
+    # real logs: odometry alphas x this (a real Pioneer's wheel odometry is noisier than the
+    # simulator's default four-alpha model; measured gate statistics on mit-csail.clf)
+    log_odom_alpha_scale: float = Field(3.0, gt=0.0)
 
 
 class GapConfig(_Section):

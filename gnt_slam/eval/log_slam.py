@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from gnt_slam.config import GntSlamConfig, load_config, save_config
+from gnt_slam.config import GntSlamConfig, SlamConfig, load_config, save_config
 from gnt_slam.io.carmen import LaserLayout, read_carmen
 from gnt_slam.io.g2o import write_g2o
 from gnt_slam.io.map_server import write_map_server
@@ -46,13 +46,21 @@ def per_scan_poses(mapper: KeyframeMapperBase, odom_poses: np.ndarray,
     return np.column_stack([x, y, theta])
 
 
+def log_slam_config(slam: SlamConfig) -> SlamConfig:
+    """The SLAM section for a real log: odometry alphas scaled by ``log_odom_alpha_scale``."""
+    k = slam.log_odom_alpha_scale
+    return slam.model_copy(update={f"odom_alpha{n}": getattr(slam, f"odom_alpha{n}") * k
+                                   for n in range(1, 5)})
+
+
 def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = None,
                 progress: bool = True, layout: LaserLayout | None = None) -> dict:
     """Run the SLAM and the odometry-only mapper over a log; returns the run's products."""
     carmen = read_carmen(log_path, layout, max_scans=max_scans)
     max_range_m = carmen.scans[0].scan.max_range_m
-    slam = SlamMapper(config.slam, max_range_m)
-    odom = OdometryMapper(config.slam, max_range_m)
+    slam_cfg = log_slam_config(config.slam)
+    slam = SlamMapper(slam_cfg, max_range_m)
+    odom = OdometryMapper(slam_cfg, max_range_m)
     kf_of_scan = np.zeros(len(carmen.scans), dtype=int)
     for n, item in enumerate(tqdm(carmen.scans, desc=f"slam {Path(log_path).name}",
                                   unit="scan", disable=not progress)):

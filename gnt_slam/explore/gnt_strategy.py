@@ -16,7 +16,7 @@ import numpy as np
 from gnt_slam.config import GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
 from gnt_slam.gaps.types import Side, TrackedGap
-from gnt_slam.gnt import GapNavigationTree, occluded_wedge_points
+from gnt_slam.gnt import GapNavigationTree
 from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
@@ -51,25 +51,33 @@ def hidden_region_seen_fraction(
     robot_xy: np.ndarray,
     side: Side,
     r_max_m: float,
-    spacing_m: float,
+    span_rad: float = math.pi / 2,
+    n_rays: int = 24,
 ) -> float:
-    """Share of the region a gap hides that the map has observed.
+    """Share of the region a gap hides that the map has already observed.
 
-    Wedge points behind the tangent point (gnt.occluded_wedge_points) are kept only up to the
-    first wall along each ray from the tangent point, so space behind other walls (never
-    observable from here) does not count as unseen."""
-    points = occluded_wedge_points(tangent_xy, robot_xy, side, r_max_m, spacing_m)
-    if len(points) == 0:
+    The hidden region is swept by rays from the tangent point, from the line of sight carried on
+    past it to that line turned by ``span_rad`` towards the occluded side (the wedge of
+    gnt.occluded_wedge_points). Each ray runs r_max past the tangent point (what the robot
+    would see from there) and stops at its first wall cell, so space behind other walls (never
+    observable through this gap) does not count as unseen. Sampling at half the grid resolution
+    never skips a wall cell.
+    """
+    sight = tangent_xy - robot_xy[:2]
+    dist_m = float(np.hypot(*sight))
+    if dist_m < 1e-6:
         return 1.0
-    offsets = points - tangent_xy
-    radius = np.hypot(offsets[:, 0], offsets[:, 1])
-    ray_id = np.round(np.arctan2(offsets[:, 1], offsets[:, 0]) / (spacing_m / r_max_m)).astype(int)
-    blocked = grid.known_mask(points) & ~grid.free_mask(points) & (radius > 2 * spacing_m)
-    # first wall radius per ray
-    wall_r = np.full(ray_id.max() - ray_id.min() + 1, np.inf)
-    np.minimum.at(wall_r, ray_id[blocked] - ray_id.min(), radius[blocked])
-    inside = radius < wall_r[ray_id - ray_id.min()]
-    return float(grid.known_mask(points[inside]).mean()) if inside.any() else 1.0
+    turn = 1.0 if side == Side.L else -1.0
+    angles = math.atan2(sight[1], sight[0]) + turn * span_rad * np.linspace(0.0, 1.0, n_rays)
+    step_m = 0.5 * grid.resolution_m
+    radii = np.arange(2.0 * grid.resolution_m, r_max_m, step_m)
+    dirs = np.column_stack([np.cos(angles), np.sin(angles)])
+    points = tangent_xy + radii[None, :, None] * dirs[:, None, :]  # (rays, samples, 2)
+    flat = points.reshape(-1, 2)
+    known = grid.known_mask(flat).reshape(points.shape[:2])
+    wall = known & ~grid.free_mask(flat).reshape(points.shape[:2])
+    region = np.cumsum(wall, axis=1) == 0
+    return float(known[region].mean()) if region.any() else 1.0
 
 
 class GntStrategy:
@@ -79,6 +87,7 @@ class GntStrategy:
     uses_gaps = True
     CHASE_TIMEOUT_STEPS = 300  # 60 s at the default 0.2 s step: a chase that long has failed
     MAX_PUSHES = 3  # times the viewpoint is moved further round a gap that stays
+    PUSH_FACTOR = 1.5  # each push moves the viewpoint this much further from the tangent point
 
     def __init__(
         self,
@@ -98,19 +107,36 @@ class GntStrategy:
         self._pushes: dict[int, int] = {}
         self._chase_start_step = 0
         self._goal_offset: np.ndarray | None = None  # chase viewpoint relative to the gap
+        self._sighting_xy: dict[int, np.ndarray] = {}  # robot position when each gap was seen
 
     # --- map-aware primitives: what fraction of a gap's hidden wedge has the map seen? -----
     def _seen_fraction(self, ctx: DecisionContext):
+        """The hidden region is judged from where the gap was last seen (for a gap the robot
+        no longer sees, the current pose would sweep an unrelated wedge)."""
         robot_xy = ctx.T_map_robot[:2]
         r_max_m = self._gap_config.r_max_m
-        spacing_m = self._gnt_config.wedge_spacing_m
 
         def seen(gap: TrackedGap) -> float:
-            return hidden_region_seen_fraction(
-                ctx.grid, gap.mean_xy, robot_xy, gap.side, r_max_m, spacing_m
-            )
+            from_xy = self._sighting_xy.get(gap.id, robot_xy)
+            return hidden_region_seen_fraction(ctx.grid, gap.mean_xy, from_xy, gap.side, r_max_m)
 
         return seen
+
+    def _occluded(self, ctx: DecisionContext):
+        """A wall of the estimated map lies between the robot and the gap's tangent point."""
+        robot_xy = ctx.T_map_robot[:2]
+        step_m = 0.5 * ctx.grid.resolution_m
+
+        def occluded(gap: TrackedGap) -> bool:
+            ray = gap.mean_xy - robot_xy
+            length_m = float(np.hypot(*ray)) - 2.0 * ctx.grid.resolution_m
+            if length_m <= 0.0:
+                return False
+            t = np.arange(0.0, length_m, step_m)[:, None] / (length_m + 2 * ctx.grid.resolution_m)
+            points = robot_xy + t * ray
+            return bool((ctx.grid.known_mask(points) & ~ctx.grid.free_mask(points)).any())
+
+        return occluded
 
     def _viewpoint(self, gap: TrackedGap, robot_xy: np.ndarray) -> np.ndarray:
         along_m = self._planning.viewpoint_offset_m * (1.0 + self._pushes.get(gap.id, 0))
@@ -152,13 +178,22 @@ class GntStrategy:
         elif ctx.nav_status == NavStatus.REACHED:
             # the viewpoint is reached but the gap is still there: look further round it
             self._pushes[self.target] = self._pushes.get(self.target, 0) + 1
-            self._goal_offset = None
+            if self._goal_offset is not None:
+                self._goal_offset = self._goal_offset * self.PUSH_FACTOR
             if self._pushes[self.target] > self.MAX_PUSHES:
                 self._give_up(gap, "still there after looking round it")
 
     def decide(self, ctx: DecisionContext) -> Decision:
         # 1. update the tree with this step's gap events
-        self.tree.apply(ctx.step, ctx.events, ctx.gaps, seen_fraction=self._seen_fraction(ctx))
+        self.tree.apply(
+            ctx.step,
+            ctx.events,
+            ctx.gaps,
+            seen_fraction=self._seen_fraction(ctx),
+            occluded=self._occluded(ctx),
+        )
+        for gap in ctx.gaps:
+            self._sighting_xy[gap.id] = ctx.T_map_robot[:2].copy()
         gaps = {g.id: g for g in ctx.gaps}
         robot_xy = ctx.T_map_robot[:2]
         # 2. end the current chase if its gap disappeared (or the chase failed)

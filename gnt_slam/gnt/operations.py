@@ -117,6 +117,20 @@ def disappear(graph: nx.DiGraph, event: GapEvent) -> None:
     graph.remove_node(gap_id)
 
 
+def hide_under(graph: nx.DiGraph, gap_id: int, occluder_id: int, before: bool) -> None:
+    """A missed merge: root child ``gap_id`` (with its subtree) becomes the first (``before``)
+    or last child of the visible gap ``occluder_id`` that now hides it."""
+    _require_root_children(graph, (gap_id, occluder_id), "hide")
+    if gap_id == occluder_id:
+        raise TreeInconsistency(f"hide: gap {gap_id} cannot hide under itself")
+    set_children(graph, ROOT, [k for k in children_of(graph, ROOT) if k != gap_id])
+    kids = children_of(graph, occluder_id)
+    set_children(graph, occluder_id, [gap_id, *kids] if before else [*kids, gap_id])
+    graph.nodes[occluder_id]["primitive"] = all(
+        graph.nodes[leaf]["primitive"] for leaf in leaves_of(graph, occluder_id)
+    )
+
+
 def split(graph: nx.DiGraph, event: GapEvent, gaps_by_id: dict[int, TrackedGap]) -> None:
     """A leaf is replaced in place by new children (primitive iff it was); a non-leaf is
     removed and its children return to the root in order, under the tracker's new ids."""

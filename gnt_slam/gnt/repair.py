@@ -63,6 +63,7 @@ def reconcile(
     gaps: list[TrackedGap],
     step: int,
     classify: Callable[[TrackedGap], bool],
+    hide: Callable[[int], tuple[int, bool] | None] = lambda gap_id: None,
 ) -> dict:
     """Re-derive the root children from the tracker's gaps. Tracked ids found deeper in the tree
     return to the root with their subtrees; root children no longer tracked are dropped with
@@ -74,6 +75,16 @@ def reconcile(
         graph.remove_edge(_parent(graph, gap_id), gap_id)
     kept = set(children_of(graph, ROOT)) | set(promoted)
     dropped = [k for k in children_of(graph, ROOT) if k not in set(ids)]
+    hidden = {}
+    for k in dropped:  # missed merges: re-home what still hides unseen space
+        occluder = hide(k)
+        if occluder is not None and occluder[0] in kept and occluder[0] not in dropped:
+            hidden[k] = occluder
+    dropped = [k for k in dropped if k not in hidden]
+    for k, (occluder, before) in hidden.items():
+        set_children(graph, ROOT, [c for c in children_of(graph, ROOT) if c != k])
+        kids = children_of(graph, occluder)
+        set_children(graph, occluder, [k, *kids] if before else [*kids, k])
     lost_targets = [
         leaf for k in dropped for leaf in leaves_of(graph, k) if not graph.nodes[leaf]["primitive"]
     ]
@@ -87,7 +98,8 @@ def reconcile(
             added.append(gap.id)
     _refresh_internal_primitive(graph)
     set_children(graph, ROOT, ids)
-    return {"promoted": promoted, "dropped": dropped, "added": added, "lost": lost_targets}
+    return {"promoted": promoted, "dropped": dropped, "added": added, "lost": lost_targets,
+            "hidden": {str(k): v[0] for k, v in hidden.items()}}
 
 
 def _parent(graph: nx.DiGraph, node) -> object:

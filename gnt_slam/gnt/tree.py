@@ -68,6 +68,7 @@ class GapNavigationTree:
         self.initialised = False
         self.target: int | None = None
         self._gaps_by_id: dict[int, TrackedGap] = {}
+        self._last_seen: dict[int, TrackedGap] = {}  # each gap as the tracker last reported it
 
     # --- one control step -------------------------------------------------------------------
 
@@ -77,19 +78,60 @@ class GapNavigationTree:
         events: Iterable[GapEvent],
         gaps: list[TrackedGap],
         seen_fraction: SeenFraction | None = None,
+        occluded: Callable[[TrackedGap], bool] | None = None,
     ) -> None:
-        """Apply one step's events; ``gaps`` are the tracker's confirmed gaps in cyclic order."""
+        """Apply one step's events; ``gaps`` are the tracker's confirmed gaps in cyclic order.
+        ``occluded(gap)`` tells whether a gap's last known tangent point is now behind a wall
+        from the robot (used to recognise missed merges)."""
         self.applies += 1
         gaps = _unique(gaps)
         self._gaps_by_id = {g.id: g for g in gaps}
         events = list(events)
+        hide = self._hider(gaps, seen_fraction, occluded)
         if not self.initialised:
             self._first_observation(step, events, gaps)
         else:
-            problems = [p for ev in events if (p := self._apply_event(ev, gaps, seen_fraction))]
-            self._check_root(step, gaps, problems, seen_fraction)
+            problems = [
+                p for ev in events if (p := self._apply_event(ev, gaps, seen_fraction, hide))
+            ]
+            self._check_root(step, gaps, problems, seen_fraction, hide)
         if self.config.map_aware_primitives and seen_fraction is not None:
             self._relabel_seen(step, seen_fraction)
+        self._last_seen.update(self._gaps_by_id)
+
+    # --- missed merges (beyond the paper): unexplored space never just vanishes ---------------
+
+    def _hider(self, gaps: list[TrackedGap], seen_fraction: SeenFraction | None, occluded):
+        """With map-aware primitives, a root child that stops being tracked while it still
+        hides unseen space, and whose tangent point is now behind a wall, did not disappear:
+        the robot's own motion put it behind another gap (a merge the tracker missed, the
+        paper's failure mode). Returns a function giving the tracked gap nearest to it in
+        bearing, and whether it lies clockwise of that gap, or None when the node may go."""
+        if not (self.config.map_aware_primitives and seen_fraction and occluded):
+            return lambda gap_id: None
+
+        def hider(gap_id: int) -> tuple[int, bool] | None:
+            last = self._last_seen.get(gap_id)
+            others = [g for g in gaps if g.id != gap_id and g.id in self.graph]
+            if last is None or not others or not occluded(last):
+                return None
+            if not self._hides_unseen(gap_id, seen_fraction):
+                return None
+            diffs = [math.remainder(last.bearing_rad - g.bearing_rad, math.tau) for g in others]
+            k = min(range(len(others)), key=lambda i: abs(diffs[i]))
+            return others[k].id, diffs[k] < 0.0
+
+        return hider
+
+    def _hides_unseen(self, gap_id: int, seen_fraction: SeenFraction) -> bool:
+        """Some non-primitive leaf under ``gap_id`` hides space the map has not seen."""
+        for leaf in leaves_of(self.graph, gap_id):
+            if self.graph.nodes[leaf]["primitive"]:
+                continue
+            last = self._last_seen.get(leaf)
+            if last is None or not self._seen(seen_fraction, last):
+                return True
+        return False
 
     def _first_observation(self, step: int, events: list[GapEvent], gaps: list[TrackedGap]):
         note = "taken in by the first observation" if gaps else "before the first observation"
@@ -108,7 +150,8 @@ class GapNavigationTree:
         self.event_log.append({"step": step, "kind": "first_observation", "after": _ids(gaps)})
 
     def _apply_event(
-        self, event: GapEvent, gaps: list[TrackedGap], seen_fraction: SeenFraction | None
+        self, event: GapEvent, gaps: list[TrackedGap], seen_fraction: SeenFraction | None,
+        hide: Callable = lambda gap_id: None,
     ) -> str | None:
         """Apply one event; on an inconsistency the tree stays as it was and the problem text
         is returned."""
@@ -117,7 +160,7 @@ class GapNavigationTree:
             EventKind.APPEAR: lambda: ops.appear(
                 self.graph, event, by_id, order, self._appear_classifier(seen_fraction)
             ),
-            EventKind.DISAPPEAR: lambda: ops.disappear(self.graph, event),
+            EventKind.DISAPPEAR: lambda: self._disappear_or_hide(event, hide),
             EventKind.SPLIT: lambda: ops.split(self.graph, event, by_id),
             EventKind.MERGE: lambda: ops.merge(self.graph, event, by_id),
         }
@@ -132,41 +175,53 @@ class GapNavigationTree:
         self.event_log.append({**_event_json(event), "applied": True})
         return None
 
+    def _disappear_or_hide(self, event: GapEvent, hide: Callable) -> None:
+        gap_id = event.before[0] if event.before else None
+        occluder = hide(gap_id) if gap_id in self.graph else None
+        if occluder is None:
+            ops.disappear(self.graph, event)
+        else:
+            ops.hide_under(self.graph, gap_id, *occluder)
+            self.event_log.append({"step": event.step, "kind": "hide", "before": [gap_id],
+                                   "after": [occluder[0]]})
+
     def _check_root(
         self,
         step: int,
         gaps: list[TrackedGap],
         problems: list[str],
         seen_fraction: SeenFraction | None,
+        hide: Callable = lambda gap_id: None,
     ) -> None:
         same_set, same_order = root_matches(self.graph, _ids(gaps))
         if not same_set:
             problems.append(f"root children {children_of(self.graph, ROOT)} != tracked "
                             f"{_ids(gaps)}")
         if problems:
-            self._repair(step, gaps, problems, seen_fraction)
+            self._repair(step, gaps, problems, seen_fraction, hide)
         elif not same_order:
             ids = _ids(gaps)
             self._op(step, "reorder", tuple(ids), lambda: reorder_root(self.graph, ids))
 
-    def _repair(self, step, gaps, problems, seen_fraction) -> None:
+    def _repair(self, step, gaps, problems, seen_fraction, hide) -> None:
         """The tree is at its last consistent state; re-derive the root from the tracker."""
         def classify(gap: TrackedGap) -> bool:
             return seen_fraction is not None and self._seen(seen_fraction, gap)
 
         summary: dict = {}
         self._op(step, "repair", tuple(_ids(gaps)),
-                 lambda: summary.update(reconcile(self.graph, gaps, step, classify)))
+                 lambda: summary.update(reconcile(self.graph, gaps, step, classify, hide)))
         self.repairs += 1
         log.warning("GNT repair %d at step %d: %s -> %s", self.repairs, step, problems, summary)
         self.event_log.append({"step": step, "kind": "repair", "problems": problems, **summary})
 
     def _relabel_seen(self, step: int, seen_fraction: SeenFraction) -> None:
-        """Map-aware primitives: a visible non-primitive leaf whose hidden space is seen."""
-        for gap_id in children_of(self.graph, ROOT):
+        """Map-aware primitives: a non-primitive leaf whose hidden space is seen. Visible
+        leaves use the tracker's current estimate; hidden ones their last sighting."""
+        for gap_id in leaves_of(self.graph, ROOT):
             node = self.graph.nodes[gap_id]
-            gap = self._gaps_by_id.get(gap_id)
-            if node["primitive"] or self.graph.out_degree(gap_id) or gap is None:
+            gap = self._gaps_by_id.get(gap_id, self._last_seen.get(gap_id))
+            if node["primitive"] or gap is None:
                 continue
             fraction = _finite(seen_fraction(gap))
             if fraction >= self.config.seen_fraction_primitive:
@@ -174,6 +229,14 @@ class GapNavigationTree:
                     primitive=True, relabelled=True))
                 self.event_log.append({"step": step, "kind": "relabel", "before": [gap_id],
                                        "after": [gap_id], "seen_fraction": fraction})
+                self._refresh_ancestors(gap_id)
+
+    def _refresh_ancestors(self, gap_id: int) -> None:
+        """Inner nodes' flags summarise their leaves."""
+        for node in nx.ancestors(self.graph, gap_id) - {ROOT}:
+            self.graph.nodes[node]["primitive"] = all(
+                self.graph.nodes[leaf]["primitive"] for leaf in leaves_of(self.graph, node)
+            )
 
     def _appear_classifier(self, seen_fraction: SeenFraction | None):
         def classify(gap: TrackedGap | None) -> bool:

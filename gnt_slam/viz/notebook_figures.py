@@ -19,12 +19,17 @@ from scipy.stats import chi2
 
 from gnt_slam.geometry import between, wrap_angle
 from gnt_slam.slam.base import EdgeKind, GraphEdge, Keyframe
-from gnt_slam.viz.slam import EDGE_COLOURS, draw_pose_graph_on_axes
+from gnt_slam.viz.slam import EDGE_COLOURS
 
-TRUE_COLOUR, ODOM_COLOUR, EST_COLOUR = "0.45", "tab:orange", "tab:blue"
+TRUE_COLOUR, ODOM_COLOUR, EST_COLOUR = "0.45", "tab:brown", "tab:blue"  # ODOM: the path
+KEYFRAME_COLOUR, KEYFRAME_SIZE = "k", 3.0
+# drawn bottom to top: odometry constraints (wide, faint) under ICP ones, loop closures on top
+EDGE_STYLES = {EdgeKind.ODOMETRY: (2.5, 0.5), EdgeKind.ICP: (0.9, 1.0), EdgeKind.LOOP: (1.4, 1.0)}
+ZOOM_MARGIN_M = 1.0
 DOWN_WEIGHTED_COLOUR = "tab:purple"
 DOWN_WEIGHTED_BELOW = 0.5  # a loop factor with Cauchy weight below this is "down-weighted"
 FACTOR_GATE_PROBABILITY = 0.95  # chi-square(3) line drawn on the residual plot
+RESIDUAL_FLOOR = 1e-3  # smaller residuals are drawn at this value (log axis)
 LOOP_EVENT_COLOUR = "tab:red"
 
 
@@ -70,6 +75,34 @@ def draw_path_on_axes(ax: Axes, poses: np.ndarray, label: str, colour: str,
     return ax.plot(poses[:, 0], poses[:, 1], style, color=colour, lw=lw, label=label)
 
 
+def zoom_to(ax: Axes, points_xy: np.ndarray, margin_m: float = ZOOM_MARGIN_M) -> None:
+    """Limit an equal-aspect map view to the given points plus a margin."""
+    if len(points_xy):
+        lo, hi = points_xy.min(axis=0) - margin_m, points_xy.max(axis=0) + margin_m
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+
+
+def draw_graph_edges_on_axes(ax: Axes, poses_map: np.ndarray,
+                             edges: Sequence[GraphEdge]) -> list:
+    """Keyframes and their edges by kind (odometry under ICP, loop closures on top)."""
+    artists = []
+    for kind, (lw, alpha) in EDGE_STYLES.items():
+        sel = [e for e in edges if e.kind == kind]
+        if not sel:
+            continue
+        ij = np.array([[e.i, e.j] for e in sel])
+        xs = np.stack([poses_map[ij[:, 0], 0], poses_map[ij[:, 1], 0]])
+        ys = np.stack([poses_map[ij[:, 0], 1], poses_map[ij[:, 1], 1]])
+        lines = ax.plot(xs, ys, color=EDGE_COLOURS[kind], lw=lw, alpha=alpha, zorder=2)
+        lines[0].set_label(f"{kind.value} edges ({len(sel)})")
+        artists += lines
+    artists.append(ax.scatter(poses_map[:, 0], poses_map[:, 1], s=KEYFRAME_SIZE,
+                              c=KEYFRAME_COLOUR, zorder=3, label="keyframes"))
+    ax.set_aspect("equal")
+    return artists
+
+
 def draw_down_weighted_loops(ax: Axes, poses_map: np.ndarray,
                              residuals: Sequence[FactorResidual]) -> list:
     """Loop factors the robust kernel discounts: thick dashed lines over the graph."""
@@ -87,10 +120,11 @@ def draw_graph_against_truth(ax: Axes, poses_map: np.ndarray, edges: Sequence[Gr
                              residuals: Sequence[FactorResidual] | None = None) -> list:
     """The pose graph (edges by kind) over the true and the odometry-only trajectories."""
     artists = draw_path_on_axes(ax, true_xy, "true path", TRUE_COLOUR, ":", 1.5)
-    artists += draw_path_on_axes(ax, odom_xy, "odometry only", ODOM_COLOUR, "-", 0.8)
+    artists += draw_path_on_axes(ax, odom_xy, "odometry only", ODOM_COLOUR, "--", 1.0)
+    artists += draw_graph_edges_on_axes(ax, poses_map, edges)
     if residuals:
         artists += draw_down_weighted_loops(ax, poses_map, residuals)
-    artists += draw_pose_graph_on_axes(ax, poses_map, list(edges))
+    ax.legend(loc="best", fontsize=7)
     ax.set_title(title, fontsize=9)
     return artists
 
@@ -122,8 +156,8 @@ def draw_factor_residuals(ax: Axes, residuals: Sequence[FactorResidual], robust_
     for kind, colour in EDGE_COLOURS.items():
         sel = [r for r in residuals if r.kind == kind]
         if sel:
-            artists.append(ax.scatter([r.index for r in sel],
-                                      [max(r.chi2, 1e-6) for r in sel], s=10, color=colour,
+            shown = [max(r.chi2, RESIDUAL_FLOOR) for r in sel]
+            artists.append(ax.scatter([r.index for r in sel], shown, s=10, color=colour,
                                       label=f"{kind.value} ({len(sel)})", zorder=3))
     down = [r for r in residuals if r.down_weighted]
     if down:
@@ -243,13 +277,19 @@ def _event_text(e: dict, name) -> str:
         text = (f"gaps {before} merged into {after}: from here one gap hides both regions, so "
                 f"{before} become children of {after} in the tree")
     elif kind == "split":
-        text = f"gap {before} split into {after}: its children come back to the root"
+        text = (f"gap {before} split into {after}: a leaf is replaced by the new gaps (same "
+                "primitive flag); a merged node gives its children back to the root")
     elif kind == "disappear":
         text = (f"gap {before} disappeared: the robot now sees the space it hid, so its "
                 "node is deleted")
     elif kind == "appear":
         nb = [name(g) if g is not None else "-" for g in e.get("neighbours", [])]
         text = f"gap {after} appeared between {' and '.join(nb)}"
+    elif kind == "relabel":
+        seen = e.get("seen_fraction")
+        share = f" ({seen:.0%} of it)" if seen is not None else ""
+        text = (f"gap {before} relabelled primitive: the map has already seen the space it "
+                f"hides{share}, so it needs no chase (map-aware primitive)")
     elif kind == "repair":
         text = (f"tree repaired from the tracker (dropped {e.get('dropped')}, added "
                 f"{e.get('added')})")
@@ -274,8 +314,12 @@ def describe_moment(moment: Moment, event_log: Sequence[dict], tree: dict | None
         nodes = {n["id"]: n for n in tree.get("nodes", [])}
         kids = _children(tree)
         root = kids.get("root", [])
-        open_leaves = [n for n, a in nodes.items() if n != "root" and not kids.get(n)
-                       and not a["primitive"]]
+        reachable, stack = [], list(root)
+        while stack:  # pre-order from the root: nodes left unattached do not count
+            n = stack.pop(0)
+            reachable.append(n)
+            stack[:0] = kids.get(n, [])
+        open_leaves = [n for n in reachable if not kids.get(n) and not nodes[n]["primitive"]]
         lines.append(f"- root children (what the robot sees now): "
                      f"{', '.join(name(g) for g in root) or 'none'}; non-primitive leaves "
                      f"still to explore: {', '.join(name(g) for g in open_leaves) or 'none'}")
@@ -287,7 +331,7 @@ def describe_moment(moment: Moment, event_log: Sequence[dict], tree: dict | None
                      "leaf, and of those it has the shortest planned path to its viewpoint")
     if previous_id is not None and previous_id != chased_id:
         lines.append(f"- the previous target {name(previous_id)} "
-                     f"{_fate(event_log, previous_id, moment.step)}")
+                     f"{_fate(event_log, previous_id, chase_start or moment.step)}")
     return "\n".join(lines)
 
 
@@ -295,6 +339,9 @@ def _fate(event_log: Sequence[dict], gap_id: int, until_step: int) -> str:
     """What last happened to a gap up to a step, as a phrase."""
     for e in reversed([e for e in event_log if e["step"] <= until_step]):
         if gap_id in e.get("before", []) and e.get("applied", True):
+            if e["kind"] == "relabel":
+                return (f"was relabelled primitive at step {e['step']} (the map had seen what "
+                        "it hides), so its chase ended")
             if e["kind"] == "disappear":
                 return f"disappeared at step {e['step']}, so its chase ended"
             return f"ended in a {e['kind']} at step {e['step']} (into {e.get('after')})"

@@ -72,7 +72,10 @@ def test_slam_mapper_on_straight_corridor_of_synthetic_scans():
         T = compose(T, np.array([0.1, 0.0, 0.0]))
     assert len(m.keyframes) >= 3
     assert m.stats.icp_fallbacks == 0
-    assert all(e.kind == EdgeKind.ICP for e in m.edges)
+    # odometry and ICP both enter the graph for every consecutive pair (iSAM2 fuses them)
+    icp = [(e.i, e.j) for e in m.edges if e.kind == EdgeKind.ICP]
+    odo = [(e.i, e.j) for e in m.edges if e.kind == EdgeKind.ODOMETRY]
+    assert icp == odo == [(k, k + 1) for k in range(len(m.keyframes) - 1)]
     assert np.linalg.norm(m.keyframes[-1].T_map_robot[:2] - m.keyframes[-1].T_odom_robot[:2]) < 0.02
     assert set(m.stats.timing_ms) >= {"icp", "isam2", "map_update"}
 

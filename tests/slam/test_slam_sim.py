@@ -1,5 +1,5 @@
-"""SLAM in simulation: a scripted loop around `loop` (the helper drives with true poses; the
-mappers see only scans and odometry)."""
+"""SLAM in simulation: scripted loops on `loop` and `office` (the helper drives with true poses;
+the mappers see only scans and odometry)."""
 
 import numpy as np
 import pytest
@@ -10,6 +10,10 @@ from gnt_slam.geometry import between, wrap_angle
 from gnt_slam.slam import OdometryMapper, SlamMapper
 
 LOOP_WAYPOINTS = [(0.9, 13.1), (19.1, 13.1), (19.1, 0.9), (0.9, 0.9), (0.9, 9.0)]
+# office: east along the corridor to its end, back west, a loop through the middle room's two
+# doorways, west to the start, then east again over the start (a same-direction revisit)
+OFFICE_WAYPOINTS = [(22.5, 6.8), (14.5, 6.8), (14.5, 4.5), (9.5, 4.5), (9.5, 6.8), (1.5, 6.8),
+                    (12.0, 6.8)]
 
 
 def drive(world_name, waypoints, seed=0, max_steps=1500, inject=None):
@@ -47,16 +51,16 @@ def drive(world_name, waypoints, seed=0, max_steps=1500, inject=None):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 3 open: sim SLAM ATE above odometry", strict=False)
-def test_loop_world_slam_beats_odometry_and_closes_loop():
-    slam, ate, ate_odom = drive("loop", LOOP_WAYPOINTS)
+@pytest.mark.parametrize("world_name, waypoints",
+                         [("loop", LOOP_WAYPOINTS), ("office", OFFICE_WAYPOINTS)])
+def test_slam_beats_odometry_and_closes_loop(world_name, waypoints):
+    slam, ate, ate_odom = drive(world_name, waypoints)
     assert slam.stats.loop_closures_accepted >= 1
     assert ate <= 0.15
     assert ate <= 0.3 * ate_odom
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="issue 3 open: sim SLAM ATE above odometry", strict=False)
 def test_injected_false_closure_is_absorbed():
     _, ate_clean, _ = drive("loop", LOOP_WAYPOINTS)
 
