@@ -145,7 +145,7 @@ class GntConfig(_Section):
     seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)  # seen share of the wedge
     warmup_steps: int = Field(5, ge=0)  # is_complete() False before this many applies
     wedge_spacing_m: float = Field(0.2, gt=0.0)  # sample spacing of occluded_wedge_points
-    wedge_depth_m: float = Field(2.0, gt=0.0)  # how far past the tangent point the wedge reaches
+    frontier_fallback: bool = True  # when the tree has no target, visit any frontier left
 
 
 class PlanningConfig(_Section):

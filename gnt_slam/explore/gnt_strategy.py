@@ -13,10 +13,11 @@ import math
 import networkx as nx
 import numpy as np
 
-from gnt_slam.config import GapConfig, GntConfig, PlanningConfig
+from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
 from gnt_slam.gaps.types import Side, TrackedGap
 from gnt_slam.gnt import GapNavigationTree
+from gnt_slam.planning.frontiers import choose_frontier, find_frontiers
 from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
@@ -95,9 +96,12 @@ class GntStrategy:
         gap_config: GapConfig,
         planning: PlanningConfig,
         robot_radius_m: float = 0.2,
+        frontier_config: FrontierConfig | None = None,
     ):
         self.tree = GapNavigationTree(gnt_config)
         self._gnt_config = gnt_config
+        self._frontier_config = frontier_config  # None: the pure tree, no fallback
+        self.frontier_fallback_steps = 0
         self._gap_config = gap_config
         self._planning = planning
         self._aside_m = robot_radius_m + planning.inflation_margin_m + planning.grid_resolution_m
@@ -183,6 +187,19 @@ class GntStrategy:
             if self._pushes[self.target] > self.MAX_PUSHES:
                 self._give_up(gap, "still there after looking round it")
 
+    def _fallback(self, ctx: DecisionContext) -> Decision:
+        """The tree has nothing left to chase. If the metric map still has a reachable
+        frontier (space a missed gap event dropped from the tree), drive to it so the gaps
+        behind it re-enter the tree; otherwise exploration is over. Counted in
+        ``frontier_fallback_steps`` so benchmarks show how much GNT leaned on it."""
+        if self._frontier_config is not None:
+            frontiers = find_frontiers(ctx.grid, ctx.dist_field(), self._frontier_config)
+            frontier = choose_frontier(frontiers, self._frontier_config, ctx.is_blacklisted)
+            if frontier is not None:
+                self.frontier_fallback_steps += 1
+                return Decision(np.asarray(frontier.goal_xy, float), target="frontier fallback")
+        return Decision(None, done=True, complete=self.tree.is_complete())
+
     def decide(self, ctx: DecisionContext) -> Decision:
         # 1. update the tree with this step's gap events
         self.tree.apply(
@@ -213,6 +230,6 @@ class GntStrategy:
             if self.target is None:
                 if self.tree.applies < self._gnt_config.warmup_steps:
                     return Decision(None, target="waiting for gaps")
-                return Decision(None, done=True, complete=self.tree.is_complete())
+                return self._fallback(ctx)
         gap = gaps[self.target]
         return Decision(self._chase_goal(gap, robot_xy), target=f"gap {self.target}")

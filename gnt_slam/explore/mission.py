@@ -37,7 +37,10 @@ STAGES = ("sim", "slam", "gaps", "gnt", "planning")
 
 def make_strategy(name: str, config: GntSlamConfig) -> Strategy:
     if name == "gnt":
-        return GntStrategy(config.gnt, config.gaps, config.planning, config.sim.robot.radius_m)
+        fallback = config.frontier if config.gnt.frontier_fallback else None
+        return GntStrategy(
+            config.gnt, config.gaps, config.planning, config.sim.robot.radius_m, fallback
+        )
     if name == "frontier":
         return FrontierStrategy(config.frontier, config.planning)
     raise ValueError(f"unknown strategy {name!r}")
