@@ -171,11 +171,16 @@ def test_map_aware_relabel_switch(scripted):
         assert tree.graph.nodes[1]["relabelled"] is on
 
 
-def test_hidden_leaves_keep_their_flag(scripted):
+def test_hidden_leaves_are_judged_from_their_last_sighting(scripted):
+    """A leaf hidden under a merged node is relabelled from where it was last seen, and the
+    merged node's flag follows its leaves."""
     tracker, tree = started(scripted, "LRL")
-    step(tree, tracker, tracker.merge(1, 2), seen=lambda gap: 1.0)
-    assert not prim(tree, 1) and not prim(tree, 2)  # hidden under 4: no geometry now
-    assert prim(tree, 3)
+    step(tree, tracker, tracker.merge(1, 2), seen=lambda gap: 0.0)
+    assert not prim(tree, 1) and not prim(tree, 2) and not prim(tree, 4)
+    step(tree, tracker, seen=lambda gap: 1.0 if gap.id == 1 else 0.0)
+    assert prim(tree, 1) and not prim(tree, 2) and not prim(tree, 4)
+    step(tree, tracker, seen=lambda gap: 1.0)
+    assert prim(tree, 2) and prim(tree, 4) and prim(tree, 3)
 
 
 def test_journal_rollback_restores_exact_tree(scripted):
@@ -258,3 +263,41 @@ def test_malformed_tracker_output_never_raises(scripted, invariants):
     tree.apply(2, [odd, short_split], tracker.gaps() + tracker.gaps()[:1])  # gap 1 twice
     assert tree.repairs == 1
     invariants(tree, tracker.visible)
+
+
+def _step_occluded(tree, tracker, event, seen, occluded):
+    tracker.step += 1
+    tree.apply(tracker.step, [event], tracker.gaps(), seen, occluded)
+
+
+def test_unexplored_gap_that_goes_behind_a_wall_hides_under_its_bearing_neighbour(scripted):
+    """A missed merge: gap 1 stops being tracked while its hidden space is unseen and its
+    tangent point is behind a wall; it becomes a child of the gap nearest in bearing."""
+    tracker, tree = started(scripted, "LRL")
+    tree.apply(2, [], tracker.gaps(), lambda g: 0.0, lambda g: False)  # remember sightings
+    _step_occluded(tree, tracker, tracker.disappear(1), lambda g: 0.0, lambda g: True)
+    assert kids(tree) == [2, 3] and list(tree.graph.successors(2)) == [1]
+    assert not prim(tree, 1) and not prim(tree, 2) and tree.repairs == 0
+    assert [e["kind"] for e in tree.event_log[-2:]] == ["hide", "disappear"]
+
+
+@pytest.mark.parametrize(
+    "seen, occluded", [(0.0, False), (1.0, True)], ids=["in-sight", "already-seen"]
+)
+def test_gap_disappears_when_in_sight_or_its_space_was_seen(scripted, seen, occluded):
+    tracker, tree = started(scripted, "LRL")
+    tree.apply(2, [], tracker.gaps(), lambda g: 0.0, lambda g: False)
+    _step_occluded(tree, tracker, tracker.disappear(1), lambda g: seen, lambda g: occluded)
+    assert kids(tree) == [2, 3] and 1 not in tree.graph
+
+
+def test_repair_rehomes_a_lost_unexplored_subtree_instead_of_dropping_it(scripted):
+    tracker, tree = started(scripted, "LRLR")
+    step(tree, tracker, tracker.merge(1, 2), seen=lambda g: 0.0)  # 5 = merge(1, 2)
+    # the tracker loses the merged gap without an event (a missed merge)
+    tracker.visible.remove(5)
+    tracker.step += 1
+    tree.apply(tracker.step, [], tracker.gaps(), lambda g: 0.0, lambda g: True)
+    assert tree.repairs == 1
+    assert 5 in tree.graph and {1, 2} <= set(nx.descendants(tree.graph, 5))
+    assert set(kids(tree)) == {3, 4} and tree.non_primitive_leaves()
