@@ -102,6 +102,7 @@ class GntStrategy:
         self._gnt_config = gnt_config
         self._frontier_config = frontier_config  # None: the pure tree, no fallback
         self.frontier_fallback_steps = 0
+        self.unresolved_leaves = 0
         self._gap_config = gap_config
         self._planning = planning
         self._aside_m = robot_radius_m + planning.inflation_margin_m + planning.grid_resolution_m
@@ -190,15 +191,19 @@ class GntStrategy:
     def _fallback(self, ctx: DecisionContext) -> Decision:
         """The tree has nothing left to chase. If the metric map still has a reachable
         frontier (space a missed gap event dropped from the tree), drive to it so the gaps
-        behind it re-enter the tree; otherwise exploration is over. Counted in
-        ``frontier_fallback_steps`` so benchmarks show how much GNT leaned on it."""
+        behind it re-enter the tree (counted in ``frontier_fallback_steps``). Otherwise
+        exploration is complete: every leaf is primitive, or the non-primitive leaves left
+        are unreachable and no reachable unseen space borders the map (those leaves are
+        counted in ``unresolved_leaves``)."""
         if self._frontier_config is not None:
             frontiers = find_frontiers(ctx.grid, ctx.dist_field(), self._frontier_config)
             frontier = choose_frontier(frontiers, self._frontier_config, ctx.is_blacklisted)
             if frontier is not None:
                 self.frontier_fallback_steps += 1
                 return Decision(np.asarray(frontier.goal_xy, float), target="frontier fallback")
-        return Decision(None, done=True, complete=self.tree.is_complete())
+        self.unresolved_leaves = len(self.tree.non_primitive_leaves())
+        complete = self.tree.is_complete() or self._frontier_config is not None
+        return Decision(None, done=True, complete=complete)
 
     def decide(self, ctx: DecisionContext) -> Decision:
         # 1. update the tree with this step's gap events

@@ -78,6 +78,7 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "gnt_nodes": (tree.graph.number_of_nodes() - 1) if tree is not None else 0,
         "gnt_repairs": tree.repairs if tree is not None else 0,
         "frontier_fallback_steps": getattr(mission.strategy, "frontier_fallback_steps", 0),
+        "gnt_unresolved_leaves": getattr(mission.strategy, "unresolved_leaves", 0),
         "gap_events": {
             k: mission.state.gap_events.get(k, 0) for k in ("appear", "disappear", "split", "merge")
         },
