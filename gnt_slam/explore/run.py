@@ -21,7 +21,8 @@ from gnt_slam.world import World, load_world
 
 log = logging.getLogger(__name__)
 
-GIF_EVERY_STEPS = 10
+GIF_EVERY_STEPS = 10  # snapshot spacing with --gif
+STORY_EVERY_STEPS = 25  # snapshot spacing otherwise (for the four moments of final.png)
 
 
 def resolve_config(
@@ -131,7 +132,7 @@ def run_explore(
     if config is None:
         config = resolve_config(config_path, strategy, mapping, seed, max_steps)
     world_obj = load_world(world)
-    recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else 0)
+    recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else STORY_EVERY_STEPS)
     mission = Mission(world_obj, config, recorder)
     t0 = time.perf_counter()
     with tqdm(

@@ -24,6 +24,9 @@ def atomic_folder(out_dir: str | Path) -> Iterator[Path]:
     try:
         out_dir.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.tmp-", dir=out_dir.parent))
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o777 & ~umask)  # mkdtemp makes it private; a run folder is ordinary
     except OSError as err:
         raise RunFolderError(f"cannot create run folder ({err.strerror})", out_dir) from None
     try:

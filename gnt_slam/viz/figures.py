@@ -55,11 +55,8 @@ def draw_mission_view(
     return artists
 
 
-def mission_figure(mission, snap: Snapshot | None = None) -> Figure:
-    snap = snap or mission.recorder.snapshots[-1]
-    fig, (ax_map, ax_tree) = plt.subplots(
-        1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.6, 1.0]}
-    )
+def _draw_snapshot_panel(ax_map: Axes, ax_tree: Axes | None, mission, snap: Snapshot) -> None:
+    """Map (with the faint true world and true path) and tree of one snapshot."""
     goal = next((r.goal_xy for r in reversed(mission.recorder.steps) if r.step <= snap.step), None)
     draw_mission_view(
         ax_map, ax_tree, snap, mission.world.segments_xy, goal, mission.config.sim.robot.radius_m
@@ -67,22 +64,61 @@ def mission_figure(mission, snap: Snapshot | None = None) -> Figure:
     true_xy = mission.recorder.array("T_world_robot")[: snap.step + 1, :2]
     ax_map.plot(true_xy[:, 0], true_xy[:, 1], ":", color=TRUE_TRAJECTORY_COLOUR, label="true path")
     record = mission.recorder.steps[min(snap.step, len(mission.recorder.steps) - 1)]
+    ax_map.set_title(f"step {snap.step}: {snap.target or 'idle'}, coverage {record.coverage:.2f}")
+
+
+def mission_figure(mission, snap: Snapshot | None = None) -> Figure:
+    """One moment: map with gaps (left) and the Gap Navigation Tree (right)."""
+    snap = snap or mission.recorder.snapshots[-1]
+    fig, (ax_map, ax_tree) = plt.subplots(
+        1, 2, figsize=(13, 6), gridspec_kw={"width_ratios": [1.6, 1.0]}
+    )
+    _draw_snapshot_panel(ax_map, ax_tree, mission, snap)
     ex = mission.config.explore
-    ax_map.set_title(
-        f"{mission.world.name} / {ex.strategy} / {ex.mapping}: step {snap.step}, "
-        f"{snap.target or 'idle'}, coverage {record.coverage:.2f}"
+    fig.suptitle(f"{mission.world.name} / {ex.strategy} / {ex.mapping}")
+    fig.tight_layout()
+    return fig
+
+
+def story_snapshots(snapshots: Sequence[Snapshot], n: int = 4) -> list[Snapshot]:
+    """n moments for the paper's Fig. 5 layout: evenly spread, preferring ones with a tree."""
+    with_tree = [s for s in snapshots if s.tree and len(s.tree.get("nodes", [])) > 1]
+    pool = with_tree if len(with_tree) >= n - 1 else list(snapshots)
+    idx = np.unique(np.linspace(0, len(pool) - 1, n - 1).round().astype(int))
+    chosen = [pool[i] for i in idx]
+    if snapshots and chosen[-1] is not snapshots[-1]:
+        chosen.append(snapshots[-1])
+    return chosen[-n:]
+
+
+def story_figure(mission) -> Figure:
+    """figures/final.png: like the paper's Fig. 5, maps with tracked gaps (top row) and the
+    tree (bottom row) at moments through the run, the last one the end of the run."""
+    snaps = story_snapshots(mission.recorder.snapshots)
+    fig, axes = plt.subplots(
+        2, len(snaps), figsize=(4.6 * len(snaps), 8.5), squeeze=False,
+        gridspec_kw={"height_ratios": [1.5, 1.0]},
+    )
+    for k, snap in enumerate(snaps):
+        _draw_snapshot_panel(axes[0, k], axes[1, k], mission, snap)
+    ex, m = mission.config.explore, mission.state
+    fig.suptitle(
+        f"{mission.world.name} / {ex.strategy} / {ex.mapping}, seed {mission.config.seed}: "
+        f"{m.terminated}, coverage {mission.coverage.coverage:.3f}, "
+        f"path {mission.sim.path_length_m:.1f} m"
     )
     fig.tight_layout()
     return fig
 
 
 def save_final_figure(path: Path, mission) -> Path:
-    """figures/final.png: the last snapshot of the mission in the style of the paper's Fig. 5."""
-    if not mission.recorder.snapshots:
-        mission.recorder.snapshots.append(
+    """figures/final.png: the story of the mission in the style of the paper's Fig. 5."""
+    snaps = mission.recorder.snapshots
+    if not snaps or snaps[-1].step != mission.state.step - 1:
+        snaps.append(
             mission.snapshot(mission.state.step - 1, mission.mapper.T_map_robot, _no_decision())
         )
-    fig = mission_figure(mission)
+    fig = story_figure(mission)
     fig.savefig(path, dpi=FIG_DPI)
     plt.close(fig)
     return path
