@@ -201,7 +201,7 @@ class GntStrategy:
             if frontier is not None:
                 self.frontier_fallback_steps += 1
                 return Decision(np.asarray(frontier.goal_xy, float), target="frontier fallback")
-        self.unresolved_leaves = len(self.tree.non_primitive_leaves())
+        self.unresolved_leaves = len(self.tree.non_primitive_leaves()) + len(self.tree.orphans)
         complete = self.tree.is_complete() or self._frontier_config is not None
         return Decision(None, done=True, complete=complete)
 

@@ -69,6 +69,9 @@ class GapNavigationTree:
         self.target: int | None = None
         self._gaps_by_id: dict[int, TrackedGap] = {}
         self._last_seen: dict[int, TrackedGap] = {}  # each gap as the tracker last reported it
+        # unexplored leaves a repair could not re-home (no tracked gap left to hide them):
+        # kept with their last sighting until the map sees their hidden space
+        self.orphans: dict[int, TrackedGap] = {}
 
     # --- one control step -------------------------------------------------------------------
 
@@ -97,14 +100,22 @@ class GapNavigationTree:
             self._check_root(step, gaps, problems, seen_fraction, hide)
         if self.config.map_aware_primitives and seen_fraction is not None:
             self._relabel_seen(step, seen_fraction)
+            self._settle_orphans(step, seen_fraction)
         self._last_seen.update(self._gaps_by_id)
+
+    def _settle_orphans(self, step: int, seen_fraction: SeenFraction) -> None:
+        for gap_id, gap in list(self.orphans.items()):
+            if self._seen(seen_fraction, gap):
+                del self.orphans[gap_id]
+                self.event_log.append({"step": step, "kind": "orphan_seen", "before": [gap_id]})
 
     # --- missed merges (beyond the paper): unexplored space never just vanishes ---------------
 
     def _hider(self, gaps: list[TrackedGap], seen_fraction: SeenFraction | None, occluded):
         """With map-aware primitives, a root child that stops being tracked while it still
-        hides unseen space, and whose tangent point is now behind a wall, did not disappear:
-        the robot's own motion put it behind another gap (a merge the tracker missed, the
+        hides unseen space, and whose tangent point is now behind a wall (or which is a merged
+        gap, whose children cannot all have been crossed at once), did not disappear: the
+        robot's own motion put it behind another gap (a merge or split the tracker missed, the
         paper's failure mode). Returns a function giving the tracked gap nearest to it in
         bearing, and whether it lies clockwise of that gap, or None when the node may go."""
         if not (self.config.map_aware_primitives and seen_fraction and occluded):
@@ -113,7 +124,11 @@ class GapNavigationTree:
         def hider(gap_id: int) -> tuple[int, bool] | None:
             last = self._last_seen.get(gap_id)
             others = [g for g in gaps if g.id != gap_id and g.id in self.graph]
-            if last is None or not others or not occluded(last):
+            # a leaf in sight really disappeared (the robot crossed it); a merged gap that
+            # vanishes hides its children somewhere, and an occluded one went behind a wall
+            if last is None or not others:
+                return None
+            if self.graph.out_degree(gap_id) == 0 and not occluded(last):
                 return None
             if not self._hides_unseen(gap_id, seen_fraction):
                 return None
@@ -150,7 +165,10 @@ class GapNavigationTree:
         self.event_log.append({"step": step, "kind": "first_observation", "after": _ids(gaps)})
 
     def _apply_event(
-        self, event: GapEvent, gaps: list[TrackedGap], seen_fraction: SeenFraction | None,
+        self,
+        event: GapEvent,
+        gaps: list[TrackedGap],
+        seen_fraction: SeenFraction | None,
         hide: Callable = lambda gap_id: None,
     ) -> str | None:
         """Apply one event; on an inconsistency the tree stays as it was and the problem text
@@ -182,8 +200,9 @@ class GapNavigationTree:
             ops.disappear(self.graph, event)
         else:
             ops.hide_under(self.graph, gap_id, *occluder)
-            self.event_log.append({"step": event.step, "kind": "hide", "before": [gap_id],
-                                   "after": [occluder[0]]})
+            self.event_log.append(
+                {"step": event.step, "kind": "hide", "before": [gap_id], "after": [occluder[0]]}
+            )
 
     def _check_root(
         self,
@@ -195,8 +214,9 @@ class GapNavigationTree:
     ) -> None:
         same_set, same_order = root_matches(self.graph, _ids(gaps))
         if not same_set:
-            problems.append(f"root children {children_of(self.graph, ROOT)} != tracked "
-                            f"{_ids(gaps)}")
+            problems.append(
+                f"root children {children_of(self.graph, ROOT)} != tracked {_ids(gaps)}"
+            )
         if problems:
             self._repair(step, gaps, problems, seen_fraction, hide)
         elif not same_order:
@@ -205,14 +225,26 @@ class GapNavigationTree:
 
     def _repair(self, step, gaps, problems, seen_fraction, hide) -> None:
         """The tree is at its last consistent state; re-derive the root from the tracker."""
+
         def classify(gap: TrackedGap) -> bool:
             return seen_fraction is not None and self._seen(seen_fraction, gap)
 
         summary: dict = {}
-        self._op(step, "repair", tuple(_ids(gaps)),
-                 lambda: summary.update(reconcile(self.graph, gaps, step, classify, hide)))
+        self._op(
+            step,
+            "repair",
+            tuple(_ids(gaps)),
+            lambda: summary.update(reconcile(self.graph, gaps, step, classify, hide)),
+        )
         self.repairs += 1
         log.warning("GNT repair %d at step %d: %s -> %s", self.repairs, step, problems, summary)
+        self.orphans.update(
+            {
+                leaf: self._last_seen[leaf]
+                for leaf in summary.get("lost", ())
+                if leaf in self._last_seen
+            }
+        )
         self.event_log.append({"step": step, "kind": "repair", "problems": problems, **summary})
 
     def _relabel_seen(self, step: int, seen_fraction: SeenFraction) -> None:
@@ -225,10 +257,21 @@ class GapNavigationTree:
                 continue
             fraction = _finite(seen_fraction(gap))
             if fraction >= self.config.seen_fraction_primitive:
-                self._op(step, "relabel", (gap_id,), lambda n=node: n.update(
-                    primitive=True, relabelled=True))
-                self.event_log.append({"step": step, "kind": "relabel", "before": [gap_id],
-                                       "after": [gap_id], "seen_fraction": fraction})
+                self._op(
+                    step,
+                    "relabel",
+                    (gap_id,),
+                    lambda n=node: n.update(primitive=True, relabelled=True),
+                )
+                self.event_log.append(
+                    {
+                        "step": step,
+                        "kind": "relabel",
+                        "before": [gap_id],
+                        "after": [gap_id],
+                        "seen_fraction": fraction,
+                    }
+                )
                 self._refresh_ancestors(gap_id)
 
     def _refresh_ancestors(self, gap_id: int) -> None:
@@ -290,8 +333,13 @@ class GapNavigationTree:
         return None
 
     def is_complete(self) -> bool:
-        """Every leaf is primitive (and the tracker has had its warm-up steps)."""
-        return self.applies >= self.config.warmup_steps and not self.non_primitive_leaves()
+        """Every leaf is primitive, no orphaned unexplored leaf is left, and the tracker has had
+        its warm-up steps."""
+        return (
+            self.applies >= self.config.warmup_steps
+            and not self.non_primitive_leaves()
+            and not self.orphans
+        )
 
     def non_primitive_leaves(self) -> list[int]:
         return [n for n in leaves_of(self.graph, ROOT) if not self._primitive(n)]
@@ -344,8 +392,13 @@ def _finite(value: float) -> float:
 
 def _event_json(event: GapEvent) -> dict:
     """The event's JSON line; also for a malformed event whose kind is not an EventKind."""
-    return {"step": event.step, "kind": str(event.kind), "before": list(event.before),
-            "after": list(event.after), "neighbours": list(event.neighbours)}
+    return {
+        "step": event.step,
+        "kind": str(event.kind),
+        "before": list(event.before),
+        "after": list(event.after),
+        "neighbours": list(event.neighbours),
+    }
 
 
 def _unique(gaps: Iterable[TrackedGap]) -> list[TrackedGap]:
