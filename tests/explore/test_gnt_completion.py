@@ -1,0 +1,53 @@
+"""Completion of GNT exploration in the full loop (issue 5), with ground-truth poses so that
+only the tree and the gap logic are under test."""
+
+import pytest
+
+from gnt_slam.config import GntSlamConfig
+from gnt_slam.explore.mission import Mission
+from gnt_slam.world import load_world
+
+
+def gnt_mission(world: str, map_aware: bool = True, fallback: bool = False) -> Mission:
+    config = GntSlamConfig()
+    config.explore.mapping = "ground-truth"
+    config.gnt.map_aware_primitives = map_aware
+    config.gnt.frontier_fallback = fallback
+    return Mission(load_world(world), config)
+
+
+@pytest.mark.slow
+def test_simply_connected_world_ends_with_every_leaf_primitive():
+    """The tree alone (the frontier fallback is allowed but never needed) ends with every leaf
+    primitive. Faux gaps on sparsely seen walls that a repair orphaned may remain outside the
+    tree (their 'hidden space' lies behind a wall and is never observed); they stay counted."""
+    mission = gnt_mission("paper_corridor", fallback=True)
+    assert mission.run(1500) == "complete"
+    tree = mission.strategy.tree
+    assert not tree.non_primitive_leaves()
+    assert mission.strategy.frontier_fallback_steps == 0  # the tree alone did it
+    assert mission.strategy.unresolved_leaves == len(tree.orphans)
+    assert mission.coverage.coverage >= 0.95
+
+
+@pytest.mark.slow
+def test_loop_world_terminates_with_map_aware_primitives():
+    mission = gnt_mission("loop", map_aware=True, fallback=True)
+    assert mission.run(3000) == "complete"
+    assert mission.coverage.coverage >= 0.95
+
+
+@pytest.mark.slow
+def test_classic_tree_in_the_loop_world_under_a_step_cap():
+    """Without map-aware primitives (the paper's tree, no frontier fallback) the loop world is
+    not explored to completion: faux gaps round the block and gaps dropped by missed
+    merges leave the tree claiming nothing is left (or chasing) while half the ring is
+    unseen. What it does is recorded here; the note on issue 5 explains it."""
+    mission = gnt_mission("loop", map_aware=False, fallback=False)
+    terminated = mission.run(1500)
+    tree = mission.strategy.tree
+    assert terminated in ("stuck", "max_steps", "complete")
+    assert mission.coverage.coverage < 0.95
+    # nothing unexplored is silently forgotten: it is either still in the tree or orphaned
+    if terminated != "max_steps":
+        assert tree.non_primitive_leaves() or tree.orphans or mission.strategy.skip
