@@ -1,7 +1,8 @@
 """The full chain on the paper's corridor: simulator -> SLAM map -> gap sensor -> tracker.
 
-The robot follows a scripted path (east past the side opening, north, west to the far wall and
-back), steered on its true pose by the test; the mapper gets only scans and odometry."""
+The robot follows a scripted path (into the side room and out, east, north, west to the far
+wall and back), steered on its true pose by the test; the mapper gets only scans and odometry.
+Passing the doorway makes the jamb gaps merge with the corridor's gaps and split again."""
 
 import os
 from pathlib import Path
@@ -22,7 +23,10 @@ from gnt_slam.world import load_world
 
 matplotlib.use("Agg")
 
-WAYPOINTS_XY = [(11.2, 0.8), (11.2, 8.2), (6.0, 8.2), (11.2, 8.2), (11.2, 0.8), (1.0, 0.8)]
+WAYPOINTS_XY = [
+    (5.0, 0.8), (5.0, -1.5), (5.0, 0.8),  # into the side room and out
+    (11.2, 0.8), (11.2, 8.2), (6.0, 8.2), (11.2, 8.2), (11.2, 0.8), (1.0, 0.8),
+]
 
 
 def steer(T, goal_xy, max_speed_mps):
@@ -32,7 +36,7 @@ def steer(T, goal_xy, max_speed_mps):
     return v, 2.0 * err
 
 
-def run_corridor(mapping="slam", seed=0, max_steps=900, panel_steps=4):
+def run_corridor(mapping="slam", seed=0, max_steps=1400, panel_steps=4):
     config = GntSlamConfig()
     world = load_world("paper_corridor")
     sim = Simulator(world, config.sim, seed=seed)
@@ -68,10 +72,7 @@ def test_paper_corridor_event_log_and_figure(tmp_path):
     recorder, snaps, finished = run_corridor()
     assert finished
     counts = recorder.event_counts()
-    # split and merge do not occur on this path with the default sensor (see the gaps report:
-    # same-side tangent points never come within the loose gate of each other here); they are
-    # covered by the scripted scenarios in test_tracker.py
-    for kind in ("appear", "disappear"):
+    for kind in ("appear", "disappear", "split", "merge"):
         assert counts[kind] >= 1, counts
     assert all(len(gs) <= 12 for gs in recorder.gaps)  # no flood of spurious gaps
     ids = [g.id for gs in recorder.gaps for g in gs]
