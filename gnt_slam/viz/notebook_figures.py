@@ -19,12 +19,10 @@ from scipy.stats import chi2
 
 from gnt_slam.geometry import between, wrap_angle
 from gnt_slam.slam.base import EdgeKind, GraphEdge, Keyframe
-from gnt_slam.viz.slam import EDGE_COLOURS
+from gnt_slam.viz.slam import EDGE_COLOURS, draw_pose_graph_on_axes
 
 TRUE_COLOUR, ODOM_COLOUR, EST_COLOUR = "0.45", "tab:brown", "tab:blue"  # ODOM: the path
-KEYFRAME_COLOUR, KEYFRAME_SIZE = "k", 3.0
 # drawn bottom to top: odometry constraints (wide, faint) under ICP ones, loop closures on top
-EDGE_STYLES = {EdgeKind.ODOMETRY: (2.5, 0.5), EdgeKind.ICP: (0.9, 1.0), EdgeKind.LOOP: (1.4, 1.0)}
 ZOOM_MARGIN_M = 1.0
 DOWN_WEIGHTED_COLOUR = "tab:purple"
 DOWN_WEIGHTED_BELOW = 0.5  # a loop factor with Cauchy weight below this is "down-weighted"
@@ -83,26 +81,6 @@ def zoom_to(ax: Axes, points_xy: np.ndarray, margin_m: float = ZOOM_MARGIN_M) ->
         ax.set_ylim(lo[1], hi[1])
 
 
-def draw_graph_edges_on_axes(ax: Axes, poses_map: np.ndarray,
-                             edges: Sequence[GraphEdge]) -> list:
-    """Keyframes and their edges by kind (odometry under ICP, loop closures on top)."""
-    artists = []
-    for kind, (lw, alpha) in EDGE_STYLES.items():
-        sel = [e for e in edges if e.kind == kind]
-        if not sel:
-            continue
-        ij = np.array([[e.i, e.j] for e in sel])
-        xs = np.stack([poses_map[ij[:, 0], 0], poses_map[ij[:, 1], 0]])
-        ys = np.stack([poses_map[ij[:, 0], 1], poses_map[ij[:, 1], 1]])
-        lines = ax.plot(xs, ys, color=EDGE_COLOURS[kind], lw=lw, alpha=alpha, zorder=2)
-        lines[0].set_label(f"{kind.value} edges ({len(sel)})")
-        artists += lines
-    artists.append(ax.scatter(poses_map[:, 0], poses_map[:, 1], s=KEYFRAME_SIZE,
-                              c=KEYFRAME_COLOUR, zorder=3, label="keyframes"))
-    ax.set_aspect("equal")
-    return artists
-
-
 def draw_down_weighted_loops(ax: Axes, poses_map: np.ndarray,
                              residuals: Sequence[FactorResidual]) -> list:
     """Loop factors the robust kernel discounts: thick dashed lines over the graph."""
@@ -121,7 +99,7 @@ def draw_graph_against_truth(ax: Axes, poses_map: np.ndarray, edges: Sequence[Gr
     """The pose graph (edges by kind) over the true and the odometry-only trajectories."""
     artists = draw_path_on_axes(ax, true_xy, "true path", TRUE_COLOUR, ":", 1.5)
     artists += draw_path_on_axes(ax, odom_xy, "odometry only", ODOM_COLOUR, "--", 1.0)
-    artists += draw_graph_edges_on_axes(ax, poses_map, edges)
+    artists += draw_pose_graph_on_axes(ax, poses_map, edges, legend=False)
     if residuals:
         artists += draw_down_weighted_loops(ax, poses_map, residuals)
     ax.legend(loc="best", fontsize=7)

@@ -17,7 +17,9 @@ MAP_POINT_SIZE = 0.3
 TRAJECTORY_COLOUR = "tab:blue"
 EDGE_COLOURS = {EdgeKind.ICP: "tab:green", EdgeKind.ODOMETRY: "tab:orange",
                 EdgeKind.LOOP: "tab:red"}
-EDGE_WIDTHS = {EdgeKind.ICP: 0.6, EdgeKind.ODOMETRY: 0.8, EdgeKind.LOOP: 1.2}
+# odometry wide and faint under ICP, loop closures on top: (line width, alpha) in draw order
+EDGE_STYLES = {EdgeKind.ODOMETRY: (2.5, 0.5), EdgeKind.ICP: (0.9, 1.0), EdgeKind.LOOP: (1.4, 1.0)}
+KEYFRAME_COLOUR, KEYFRAME_SIZE = "k", 3.0
 
 
 def draw_point_map_on_axes(ax, points_map_xy: np.ndarray, poses_map: np.ndarray | None = None,
@@ -35,22 +37,25 @@ def draw_point_map_on_axes(ax, points_map_xy: np.ndarray, poses_map: np.ndarray 
     return artists
 
 
-def draw_pose_graph_on_axes(ax, poses_map: np.ndarray, edges: list[GraphEdge]) -> list:
-    """Graph edges coloured by kind (ICP, odometry, loop) and the keyframe poses."""
+def draw_pose_graph_on_axes(ax, poses_map: np.ndarray, edges: list[GraphEdge],
+                            legend: bool = True) -> list:
+    """Keyframes and their edges by kind (odometry under ICP, loop closures on top)."""
     artists = []
-    for kind, colour in EDGE_COLOURS.items():
+    for kind, (lw, alpha) in EDGE_STYLES.items():
         sel = [e for e in edges if e.kind == kind]
         if not sel:
             continue
         ij = np.array([[e.i, e.j] for e in sel])
         xs = np.stack([poses_map[ij[:, 0], 0], poses_map[ij[:, 1], 0]])
         ys = np.stack([poses_map[ij[:, 0], 1], poses_map[ij[:, 1], 1]])
-        lines = ax.plot(xs, ys, color=colour, lw=EDGE_WIDTHS[kind])
-        lines[0].set_label(f"{kind.value} ({len(sel)})")
+        lines = ax.plot(xs, ys, color=EDGE_COLOURS[kind], lw=lw, alpha=alpha, zorder=2)
+        lines[0].set_label(f"{kind.value} edges ({len(sel)})")
         artists += lines
-    artists.append(ax.scatter(poses_map[:, 0], poses_map[:, 1], s=2, c="k", zorder=3))
+    artists.append(ax.scatter(poses_map[:, 0], poses_map[:, 1], s=KEYFRAME_SIZE,
+                              c=KEYFRAME_COLOUR, zorder=3, label="keyframes"))
     ax.set_aspect("equal")
-    ax.legend(loc="best", fontsize=7)
+    if legend:
+        ax.legend(loc="best", fontsize=7)
     return artists
 
 
