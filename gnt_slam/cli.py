@@ -40,9 +40,13 @@ def worlds(
 @app.command()
 def explore(
     world: Annotated[str, typer.Option(help="Built-in world name or path to a world YAML.")],
-    strategy: Annotated[str, typer.Option(help="gnt or frontier.")] = "gnt",
-    mapping: Annotated[str, typer.Option(help="slam, odometry or ground-truth.")] = "slam",
-    seed: Annotated[int, typer.Option(help="Seed of every random draw.")] = 0,
+    strategy: Annotated[
+        str | None, typer.Option(help="gnt or frontier [config: gnt].")
+    ] = None,
+    mapping: Annotated[
+        str | None, typer.Option(help="slam, odometry or ground-truth [config: slam].")
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help="Seed of every random draw [config: 0].")] = None,
     config: Annotated[Path | None, typer.Option(help="YAML config (partial trees ok).")] = None,
     out: Annotated[Path, typer.Option(help="Run folder to write.")] = Path("runs/explore"),
     max_steps: Annotated[int | None, typer.Option(help="Step cap (overrides config).")] = None,

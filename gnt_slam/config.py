@@ -82,7 +82,7 @@ class SlamConfig(_Section):
     odom_alpha4: float = Field(0.01, ge=0.0)  # [m/rad]
     odom_sigma_floor_xy_m: float = Field(0.005, gt=0.0)
     odom_sigma_floor_theta_rad: float = Field(0.002, gt=0.0)
-    loop_search_radius_m: float = Field(3.0, gt=0.0)
+    loop_search_radius_m: float = Field(3.0, gt=0.0)  # std of the candidate gate (loop_closure.py)
     loop_exclude_recent: int = Field(15, ge=1)
     loop_min_fitness: float = Field(0.6, ge=0.0, le=1.0)
     loop_max_rmse_m: float = Field(0.06, gt=0.0)
@@ -102,7 +102,6 @@ class SlamConfig(_Section):
     submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
     loop_max_candidates: int = Field(2, ge=1)  # ICP-verify at most this many per keyframe
-    loop_candidate_sigmas: float = Field(3.0, gt=0.0)  # search radius += this * position std
     loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
     loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
     loop_overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test
@@ -146,6 +145,9 @@ class GntConfig(_Section):
     warmup_steps: int = Field(5, ge=0)  # is_complete() False before this many applies
     wedge_spacing_m: float = Field(0.2, gt=0.0)  # sample spacing of occluded_wedge_points
     frontier_fallback: bool = True  # when the tree has no target, visit any frontier left
+    chase_timeout_s: float = Field(60.0, gt=0.0)  # a chase that lasts longer has failed
+    max_pushes: int = Field(3, ge=0)  # viewpoint moved further round a gap that stays, at most
+    push_factor: float = Field(1.5, gt=1.0)  # each push moves it this much further out
 
 
 class PlanningConfig(_Section):
@@ -209,7 +211,7 @@ class GntSlamConfig(_Section):
     explore: ExploreConfig = ExploreConfig()
 
 
-def _format_validation(err: ValidationError) -> str:
+def format_validation(err: ValidationError) -> str:
     parts = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"]) or "<root>"
@@ -222,7 +224,7 @@ def config_from_dict(data: dict[str, Any] | None, path: str | Path | None = None
     try:
         return GntSlamConfig.model_validate(data or {})
     except ValidationError as err:
-        raise ConfigError(_format_validation(err), path) from None
+        raise ConfigError(format_validation(err), path) from None
 
 
 def load_config(path: str | Path | None) -> GntSlamConfig:
@@ -234,6 +236,8 @@ def load_config(path: str | Path | None) -> GntSlamConfig:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise ConfigError("config file not found", path) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ConfigError(f"cannot read the file ({err.__class__.__name__})", path) from None
     except yaml.YAMLError as err:
         raise ConfigError(f"not valid YAML ({err.__class__.__name__})", path) from None
     if data is not None and not isinstance(data, dict):

@@ -37,5 +37,9 @@ class LogFormatError(GntSlamError):
     """A laser log (CARMEN) line is malformed."""
 
 
+class FileFormatError(GntSlamError):
+    """A data file (TUM, g2o, PLY, map_server) is malformed or cannot be read or written."""
+
+
 class RunFolderError(GntSlamError):
     """A run folder cannot be written or read."""

@@ -86,9 +86,6 @@ class GntStrategy:
 
     name = "gnt"
     uses_gaps = True
-    CHASE_TIMEOUT_STEPS = 300  # 60 s at the default 0.2 s step: a chase that long has failed
-    MAX_PUSHES = 3  # times the viewpoint is moved further round a gap that stays
-    PUSH_FACTOR = 1.5  # each push moves the viewpoint this much further from the tangent point
 
     def __init__(
         self,
@@ -97,9 +94,11 @@ class GntStrategy:
         planning: PlanningConfig,
         robot_radius_m: float = 0.2,
         frontier_config: FrontierConfig | None = None,
+        chase_timeout_steps: int = 300,
     ):
         self.tree = GapNavigationTree(gnt_config)
         self._gnt_config = gnt_config
+        self._chase_timeout_steps = chase_timeout_steps
         self._frontier_config = frontier_config  # None: the pure tree, no fallback
         self.frontier_fallback_steps = 0
         self.unresolved_leaves = 0
@@ -178,14 +177,14 @@ class GntStrategy:
             self.target = None
         elif ctx.nav_status in _FAILED:
             self._give_up(gap, "unreachable")
-        elif ctx.step - self._chase_start_step > self.CHASE_TIMEOUT_STEPS:
+        elif ctx.step - self._chase_start_step > self._chase_timeout_steps:
             self._give_up(gap, "chased too long")
         elif ctx.nav_status == NavStatus.REACHED:
             # the viewpoint is reached but the gap is still there: look further round it
             self._pushes[self.target] = self._pushes.get(self.target, 0) + 1
             if self._goal_offset is not None:
-                self._goal_offset = self._goal_offset * self.PUSH_FACTOR
-            if self._pushes[self.target] > self.MAX_PUSHES:
+                self._goal_offset = self._goal_offset * self._gnt_config.push_factor
+            if self._pushes[self.target] > self._gnt_config.max_pushes:
                 self._give_up(gap, "still there after looking round it")
 
     def _fallback(self, ctx: DecisionContext) -> Decision:

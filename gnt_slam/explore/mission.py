@@ -39,7 +39,8 @@ def make_strategy(name: str, config: GntSlamConfig) -> Strategy:
     if name == "gnt":
         fallback = config.frontier if config.gnt.frontier_fallback else None
         return GntStrategy(
-            config.gnt, config.gaps, config.planning, config.sim.robot.radius_m, fallback
+            config.gnt, config.gaps, config.planning, config.sim.robot.radius_m, fallback,
+            chase_timeout_steps=math.ceil(config.gnt.chase_timeout_s / config.sim.dt_s),
         )
     if name == "frontier":
         return FrontierStrategy(config.frontier, config.planning)
@@ -64,7 +65,9 @@ class Mission:
         self.config = config
         ex = config.explore
         self.sim = Simulator(world, config.sim, seed=config.seed)
-        self.coverage = CoverageTracker(world, config.sim.laser, ex.coverage_resolution_m)
+        # a raster world is covered at its own resolution (DESIGN.md), polygons at the config's
+        coverage_res_m = None if world.raster is not None else ex.coverage_resolution_m
+        self.coverage = CoverageTracker(world, config.sim.laser, coverage_res_m)
         self.mapper = make_mapper(ex.mapping, config.slam, config.sim.laser.max_range_m)
         robot_radius_m = config.sim.robot.radius_m
         self.grid_builder = GridBuilder(
@@ -80,6 +83,7 @@ class Mission:
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
         self._obs = self.sim.reset()
+        self._step_ms: dict[str, float] = defaultdict(float)
         robot = config.sim.robot
         self._spin_steps = (
             math.ceil(2 * math.pi / (robot.max_omega_radps * config.sim.dt_s))
@@ -89,44 +93,62 @@ class Mission:
 
     @contextmanager
     def _timed(self, stage: str):
+        """Add the block's time to this step's total for ``stage`` (one entry per step)."""
         t0 = time.perf_counter()
         yield
-        self.state.timing_ms[stage].append(1e3 * (time.perf_counter() - t0))
+        self._step_ms[stage] += 1e3 * (time.perf_counter() - t0)
+
+    def _flush_timing(self) -> None:
+        for stage, ms in self._step_ms.items():
+            self.state.timing_ms[stage].append(ms)
+        self._step_ms = defaultdict(float)
 
     def step(self) -> Decision:
-        """One control step; returns the strategy's decision."""
+        """One control step: sense and map, track gaps, decide, act; returns the decision."""
         obs, k = self._obs, self.state.step
-        # 1. evaluation only: what the true laser saw from the true pose
+        T_map_robot = self._map(obs)
+        gaps, events = self._track_gaps(k, T_map_robot)
+        if k < self._spin_steps:  # a first look around: the laser sees 180 degrees
+            decision, command = Decision(None, target="look around"), self._look_around
+        else:
+            decision = self._decide(k, T_map_robot, gaps, events)
+            command = self._navigate(T_map_robot, decision)
+        self._record(k, obs, T_map_robot, decision)
+        with self._timed("sim"):
+            self._obs = self.sim.step(*command)
+        self._flush_timing()
+        self.state.step += 1
+        return decision
+
+    @property
+    def _look_around(self) -> tuple[float, float]:
+        return 0.0, self.config.sim.robot.max_omega_radps
+
+    def _map(self, obs) -> np.ndarray:
+        """Evaluation sees the true pose; the mapper gets the scan and odometry (a perfect
+        odometer for the ground-truth ablation). Returns the pose estimate."""
         self.coverage.update(obs.T_world_robot)
-        # 2. map: scan + odometry (a perfect odometer for the ground-truth ablation)
         with self._timed("slam"):
-            odom = (
-                obs.T_world_robot
-                if self.config.explore.mapping == "ground-truth"
-                else obs.T_odom_robot
-            )
-            self.mapper.update(obs.scan, odom)
+            ground_truth = self.config.explore.mapping == "ground-truth"
+            self.mapper.update(obs.scan, obs.T_world_robot if ground_truth else obs.T_odom_robot)
             T_map_robot = self.mapper.T_map_robot
         with self._timed("planning"):
             self.grid = self.grid_builder.update(self.mapper)
-        # 3. gaps from the estimated pose and the point map
-        gaps, events = [], []
-        if self.strategy.uses_gaps:
-            with self._timed("gaps"):
-                detections = self.detector.detect(T_map_robot, self.mapper.point_map)
-                self.gap_result = self.tracker.update(
-                    k, T_map_robot, self.mapper.point_map, detections
-                )
-                gaps, events = self.gap_result.gaps, self.gap_result.events
-                for e in events:
-                    self.state.gap_events[e.kind.value] += 1
-        # 4. the strategy chooses a goal (after a first look around: the laser sees 180 degrees)
-        if k < self._spin_steps:
-            self._record(k, obs, T_map_robot, Decision(None, target="look around"))
-            with self._timed("sim"):
-                self._obs = self.sim.step(0.0, self.config.sim.robot.max_omega_radps)
-            self.state.step += 1
-            return Decision(None, target="look around")
+        return T_map_robot
+
+    def _track_gaps(self, k: int, T_map_robot: np.ndarray) -> tuple[list, list]:
+        """Gaps of the point map seen from the estimated pose (for strategies that use them)."""
+        if not self.strategy.uses_gaps:
+            return [], []
+        with self._timed("gaps"):
+            point_map = self.mapper.point_map
+            detections = self.detector.detect(T_map_robot, point_map)
+            self.gap_result = self.tracker.update(k, T_map_robot, point_map, detections)
+        for e in self.gap_result.events:
+            self.state.gap_events[e.kind.value] += 1
+        return self.gap_result.gaps, self.gap_result.events
+
+    def _decide(self, k: int, T_map_robot: np.ndarray, gaps: list, events: list) -> Decision:
         with self._timed("gnt"):
             ctx = DecisionContext(
                 step=k,
@@ -139,20 +161,19 @@ class Mission:
                 gaps=gaps,
                 events=events,
             )
-            decision = self.strategy.decide(ctx)
-        # 5. plan and follow a path to the goal
+            return self.strategy.decide(ctx)
+
+    def _navigate(self, T_map_robot: np.ndarray, decision: Decision) -> tuple[float, float]:
+        """Plan and follow a path to the goal; no goal: stand still and forget the old one."""
         with self._timed("planning"):
-            v_mps, omega_radps = 0.0, 0.0
-            if decision.goal_xy is not None:
-                self.nav.set_goal(decision.goal_xy)
-                cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s)
-                v_mps, omega_radps, self._nav_status = cmd.v_mps, cmd.omega_radps, cmd.status
-        self._record(k, obs, T_map_robot, decision)
-        # 6. act
-        with self._timed("sim"):
-            self._obs = self.sim.step(v_mps, omega_radps)
-        self.state.step += 1
-        return decision
+            if decision.goal_xy is None:
+                self.nav.cancel()
+                self._nav_status = NavStatus.IDLE
+                return 0.0, 0.0
+            self.nav.set_goal(decision.goal_xy)
+            cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s)
+            self._nav_status = cmd.status
+            return cmd.v_mps, cmd.omega_radps
 
     def _record(self, k: int, obs, T_map_robot: np.ndarray, decision: Decision) -> None:
         rec = self.recorder
@@ -224,9 +245,3 @@ class Mission:
         steps = self.recorder.steps
         idx = np.unique(np.linspace(0, len(steps) - 1, min(max_points, len(steps))).astype(int))
         return [[round(steps[i].path_length_m, 3), round(steps[i].coverage, 5)] for i in idx]
-
-
-def ate_rmse(estimated_xy: np.ndarray, true_xy: np.ndarray) -> float:
-    if len(true_xy) == 0:
-        return math.nan
-    return float(np.sqrt(np.mean(np.sum((estimated_xy - true_xy) ** 2, axis=1))))

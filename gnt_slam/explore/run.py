@@ -7,9 +7,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 from tqdm import tqdm
 
-from gnt_slam.config import GntSlamConfig, dump_config, load_config
+from gnt_slam.config import GntSlamConfig, dump_config, format_validation, load_config
+from gnt_slam.errors import ConfigError
+from gnt_slam.eval.trajectory import ate_rmse
 from gnt_slam.explore.mission import Mission
 from gnt_slam.explore.recorder import MissionRecorder
 from gnt_slam.io.g2o import write_g2o
@@ -26,15 +29,22 @@ STORY_EVERY_STEPS = 25  # snapshot spacing otherwise (for the four moments of fi
 
 
 def resolve_config(
-    config_path: Path | None, strategy: str, mapping: str, seed: int, max_steps: int | None
+    config_path: Path | None, strategy: str | None = None, mapping: str | None = None,
+    seed: int | None = None, max_steps: int | None = None,
 ) -> GntSlamConfig:
-    """The config file (or defaults) with the command-line choices applied and validated."""
+    """The config file (or defaults) with the command-line choices that were given applied
+    and validated; a saved ``config.yaml`` re-run with ``--config`` reproduces its run."""
     config = load_config(config_path)
-    config.seed = seed
-    config.explore.strategy = strategy
-    config.explore.mapping = mapping
-    if max_steps is not None:
-        config.explore.max_steps = max_steps
+    overrides = [
+        (config, "seed", seed), (config.explore, "strategy", strategy),
+        (config.explore, "mapping", mapping), (config.explore, "max_steps", max_steps),
+    ]
+    try:
+        for section, field, value in overrides:
+            if value is not None:
+                setattr(section, field, value)
+    except ValidationError as err:
+        raise ConfigError(f"command line: {format_validation(err)}", config_path) from None
     return config
 
 
@@ -46,11 +56,10 @@ def keyframe_ate(mission: Mission) -> tuple[float, float]:
     t_steps = np.array([r.t_s for r in steps])
     stamps = np.array([kf.stamp_s for kf in mission.mapper.keyframes])
     idx = np.clip(np.searchsorted(t_steps, stamps - 1e-9), 0, len(steps) - 1)
-    true_xy = np.array([steps[i].T_world_robot[:2] for i in idx])
-    est_xy = np.array([kf.T_map_robot[:2] for kf in mission.mapper.keyframes])
-    odom_xy = np.array([steps[i].T_odom_robot[:2] for i in idx])
-    rmse = lambda a: float(np.sqrt(np.mean(np.sum((a - true_xy) ** 2, axis=1))))  # noqa: E731
-    return rmse(est_xy), rmse(odom_xy)
+    true = np.array([steps[i].T_world_robot for i in idx])
+    est = np.array([kf.T_map_robot for kf in mission.mapper.keyframes])
+    odom = np.array([steps[i].T_odom_robot for i in idx])
+    return ate_rmse(est, true), ate_rmse(odom, true)
 
 
 def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:

@@ -10,12 +10,17 @@ Primitive or not:
   (``seen_fraction(gap) >= config.seen_fraction_primitive``); with no map (``seen_fraction``
   None) it is primitive, as with the paper's ideal sensor;
 - a split leaf's children inherit its flag; a non-leaf's children come back unchanged;
-- with ``config.map_aware_primitives`` a non-primitive visible leaf is relabelled primitive
-  once the map has seen its hidden space (hidden leaves under a merged node have no current
-  geometry and keep their flag until they return to the root).
+- with ``config.map_aware_primitives`` a non-primitive leaf is relabelled primitive once the
+  map has seen its hidden space, judged for a visible leaf from the tracker's estimate and for
+  a hidden one (under a merged node) from its last sighting;
+- missed merges (beyond the paper): a root child that stops being tracked while it still hides
+  unseen space and is now behind a wall, or a merged gap that vanishes, moves under the tracked
+  gap nearest in bearing; what a repair cannot re-home is kept in ``orphans`` until the map
+  sees its space.
 
-``is_complete()`` means every leaf is primitive (after ``config.warmup_steps`` applies, since
-the tracker confirms gaps only after its persistence count). ``next_target()`` may also be None
+``is_complete()`` means every leaf is primitive and no orphan is left (after
+``config.warmup_steps`` applies, since the tracker confirms gaps only after its persistence
+count). ``next_target()`` may also be None
 while the tree is incomplete, when no non-primitive target is currently chaseable (all
 skipped, unpassable or unreachable); ``non_primitive_leaves()`` tells the two apart.
 
@@ -34,7 +39,6 @@ from collections.abc import Callable, Iterable
 import networkx as nx
 
 from gnt_slam.config import GntConfig
-from gnt_slam.errors import GntSlamError
 from gnt_slam.gaps.types import EventKind, GapEvent, TrackedGap
 from gnt_slam.gnt import operations as ops
 from gnt_slam.gnt.journal import (
@@ -53,7 +57,7 @@ log = logging.getLogger(__name__)
 SeenFraction = Callable[[TrackedGap], float]
 
 
-class TreeError(GntSlamError):
+class TreeError(ValueError):
     """A caller asked the tree for something impossible (e.g. rolling back too far)."""
 
 

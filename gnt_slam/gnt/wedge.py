@@ -15,11 +15,10 @@ import math
 
 import numpy as np
 
-from gnt_slam.errors import GntSlamError
 from gnt_slam.gaps.types import Side
 
 
-class WedgeError(GntSlamError):
+class WedgeError(ValueError):
     """Bad arguments for an occluded wedge."""
 
 

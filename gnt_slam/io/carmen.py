@@ -66,27 +66,40 @@ class CarmenLog:
         return np.array([s.T_odom_robot for s in self.scans]).reshape(-1, 3)
 
 
-def _floats(tok: list[str], a: int, b: int) -> np.ndarray:
+def _floats(tok: list[str], a: int, b: int, finite: bool = False) -> np.ndarray:
     if b > len(tok):
         raise ValueError(f"expected at least {b} fields, found {len(tok)}")
-    return np.array(tok[a:b], dtype=float)
+    values = np.array(tok[a:b], dtype=float)
+    if finite and not np.isfinite(values).all():
+        raise ValueError("pose and time stamp fields must be finite")
+    return values
+
+
+def _count(token: str, what: str) -> int:
+    n = int(token)
+    if n < 1:
+        raise ValueError(f"{what} must be at least 1, got {n}")
+    return n
 
 
 def _parse_flaser(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
-    n = int(tok[1])
+    n = _count(tok[1], "beam count")
     ranges_m = _floats(tok, 2, 2 + n)
-    rest = _floats(tok, 2 + n, 2 + n + 7)  # x y theta odom_x odom_y odom_theta ipc_timestamp
+    rest = _floats(tok, 2 + n, 2 + n + 7, finite=True)  # x y theta odom_x y theta ipc_timestamp
     scan = LaserScan(ranges_m, layout.angles(n), layout.max_range_m, float(rest[6]))
     return LogScan(scan, rest[3:6].copy(), line)
 
 
 def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
     start, fov, _res, max_range = (float(v) for v in tok[2:6])
-    n = int(tok[8])
+    n = _count(tok[8], "beam count")
     ranges_m = _floats(tok, 9, 9 + n)
     m = int(tok[9 + n])
+    if m < 0:
+        raise ValueError(f"remission count must not be negative, got {m}")
     k = 10 + n + m
-    rest = _floats(tok, k, k + 12)  # laser pose, robot pose, tv rv fwd side turn, ipc_timestamp
+    # laser pose, robot pose, tv rv fwd side turn, ipc_timestamp
+    rest = _floats(tok, k, k + 12, finite=True)
     angles = start + np.arange(n) * (fov / max(n - 1, 1))
     max_range_m = min(max_range, layout.max_range_m) if max_range > 0 else layout.max_range_m
     scan = LaserScan(ranges_m, angles, max_range_m, float(rest[11]))
@@ -94,7 +107,7 @@ def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogSca
 
 
 def _parse_odom(tok: list[str]) -> tuple[float, np.ndarray]:
-    v = _floats(tok, 1, 8)
+    v = _floats(tok, 1, 8, finite=True)
     return float(v[6]), v[0:3].copy()
 
 
@@ -108,6 +121,8 @@ def read_carmen(path: str | Path, layout: LaserLayout | None = None,
         text = path.read_text()
     except OSError as err:
         raise LogFormatError(f"cannot read log ({err.strerror})", path) from None
+    except UnicodeDecodeError:
+        raise LogFormatError("not a text file", path) from None
     out = CarmenLog(path)
     parsers = {"FLASER": _parse_flaser, "ROBOTLASER1": _parse_robotlaser1}
     for lineno, raw in enumerate(text.splitlines(), start=1):

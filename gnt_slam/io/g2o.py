@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gnt_slam.errors import GntSlamError
+from gnt_slam.errors import FileFormatError
 from gnt_slam.slam.base import GraphEdge, Keyframe
 
 _UPPER = np.triu_indices(3)  # row-major upper triangle: (0,0) (0,1) (0,2) (1,1) (1,2) (2,2)
@@ -38,17 +38,21 @@ def read_g2o(path: str | Path) -> tuple[dict[int, np.ndarray], list[tuple[int, i
     try:
         text = path.read_text()
     except OSError as err:
-        raise GntSlamError(f"cannot read g2o file ({err.strerror})", path) from None
+        raise FileFormatError(f"cannot read g2o file ({err.strerror})", path) from None
     for lineno, line in enumerate(text.splitlines(), start=1):
         tok = line.split()
         try:
             if tok and tok[0] == "VERTEX_SE2":
+                if len(tok) < 5:
+                    raise ValueError("VERTEX_SE2 needs an id and x y theta")
                 vertices[int(tok[1])] = np.array(tok[2:5], dtype=float)
             elif tok and tok[0] == "EDGE_SE2":
+                if len(tok) < 12:
+                    raise ValueError("EDGE_SE2 needs i j, x y theta and 6 information entries")
                 info = np.zeros((3, 3))
                 info[_UPPER] = np.array(tok[6:12], dtype=float)
                 info = info + np.triu(info, 1).T
                 edges.append((int(tok[1]), int(tok[2]), np.array(tok[3:6], dtype=float), info))
         except (ValueError, IndexError):
-            raise GntSlamError(f"malformed {tok[0]} line", path, lineno) from None
+            raise FileFormatError(f"malformed {tok[0]} line", path, lineno) from None
     return vertices, edges

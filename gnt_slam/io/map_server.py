@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 from PIL import Image
 
-from gnt_slam.errors import GntSlamError
+from gnt_slam.errors import FileFormatError
 
 _FREE_PIXEL, _OCCUPIED_PIXEL, _UNKNOWN_PIXEL = 254, 0, 205
 
@@ -25,10 +25,10 @@ def write_map_server(path_stem: str | Path, grid: np.ndarray, resolution_m: floa
     stem = Path(path_stem)
     grid = np.asarray(grid)
     if grid.ndim != 2:
-        raise GntSlamError(f"occupancy grid must be 2-D, got shape {grid.shape}", stem)
+        raise FileFormatError(f"occupancy grid must be 2-D, got shape {grid.shape}", stem)
     bad = ~np.isin(grid, (-1, 0, 100))
     if bad.any():
-        raise GntSlamError(f"occupancy grid values must be -1, 0 or 100 ({bad.sum()} are not)",
+        raise FileFormatError(f"occupancy grid values must be -1, 0 or 100 ({bad.sum()} are not)",
                            stem)
     pixels = np.full(grid.shape, _UNKNOWN_PIXEL, dtype=np.uint8)
     pixels[grid == 0] = _FREE_PIXEL
@@ -54,10 +54,13 @@ def read_map_server(yaml_path: str | Path) -> tuple[np.ndarray, float, np.ndarra
     try:
         meta = yaml.safe_load(yaml_path.read_text())
         pixels = np.asarray(Image.open(yaml_path.parent / meta["image"]))[::-1]
-    except (OSError, KeyError, TypeError, yaml.YAMLError) as err:
-        raise GntSlamError(f"cannot read map_server map ({err})", yaml_path) from None
+        occupied, free = float(meta["occupied_thresh"]), float(meta["free_thresh"])
+        resolution_m = float(meta["resolution"])
+        origin_xy = np.asarray(meta["origin"][:2], dtype=float)
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError) as err:
+        raise FileFormatError(f"cannot read map_server map ({err!r})", yaml_path) from None
     occ = 1.0 - pixels.astype(float) / 255.0  # negate: 0
     grid = np.full(pixels.shape, -1, dtype=np.int8)
-    grid[occ > meta["occupied_thresh"]] = 100
-    grid[occ < meta["free_thresh"]] = 0
-    return grid, float(meta["resolution"]), np.asarray(meta["origin"][:2], dtype=float)
+    grid[occ > occupied] = 100
+    grid[occ < free] = 0
+    return grid, resolution_m, origin_xy

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gnt_slam.errors import GntSlamError
+from gnt_slam.errors import FileFormatError
 from gnt_slam.geometry import wrap_angle
 
 
@@ -36,10 +36,10 @@ def read_tum(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     try:
         rows = np.loadtxt(path, comments="#", ndmin=2)
     except (OSError, ValueError) as err:
-        raise GntSlamError(f"cannot read TUM trajectory ({err})", path) from None
+        raise FileFormatError(f"cannot read TUM trajectory ({err})", path) from None
     if rows.size == 0:
         return np.zeros(0), np.zeros((0, 3))
     if rows.shape[1] != 8:
-        raise GntSlamError(f"TUM rows need 8 columns, found {rows.shape[1]}", path)
+        raise FileFormatError(f"TUM rows need 8 columns, found {rows.shape[1]}", path)
     yaw = wrap_angle(2.0 * np.arctan2(rows[:, 6], rows[:, 7]))
     return rows[:, 0].copy(), np.column_stack([rows[:, 1], rows[:, 2], yaw])

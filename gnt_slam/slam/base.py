@@ -17,7 +17,7 @@ from gnt_slam.slam.point_map import PointMap
 
 
 class EdgeKind(StrEnum):
-    ODOMETRY = "odometry"  # odometry constraint (ICP failed or odometry-only mapper)
+    ODOMETRY = "odometry"  # odometry constraint (every keyframe pair; alone when ICP fails)
     ICP = "icp"  # scan-matching constraint between consecutive keyframes
     LOOP = "loop"  # verified loop closure (robust noise model)
 

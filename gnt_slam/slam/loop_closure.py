@@ -1,8 +1,10 @@
 """Loop closure: candidate search around the current estimate, then strict ICP verification.
 
-Candidates are keyframes older than the recent ones whose estimated position lies within
-``loop_search_radius_m`` grown by ``loop_candidate_sigmas`` standard deviations of the current
-pose's marginal position uncertainty (largest eigenvalue). Each candidate is verified by ICP of the
+Candidates are keyframes older than the recent ones whose estimated position passes a 2-dof
+chi-square gate around the current one, with covariance = the current pose's marginal position
+covariance (rotated into the map frame) + ``loop_search_radius_m``^2 I: the search radius acts as
+a standard deviation, so at p = 0.999 an isotropic gate reaches sqrt(13.8) = 3.7 radii when the
+pose is certain. Each candidate is verified by ICP of the
 current keyframe onto a small submap around the candidate, seeded with the relative estimate; it
 is accepted only if fitness, RMSE and the symmetric overlap pass their strict thresholds and the
 correction is consistent with the pose uncertainty (chi-square gate, 3 dof). Accepted closures

@@ -34,6 +34,11 @@ def test_simply_connected_world_ends_with_every_leaf_primitive():
 def test_loop_world_terminates_with_map_aware_primitives():
     mission = gnt_mission("loop", map_aware=True, fallback=True)
     assert mission.run(3000) == "complete"
+    tree = mission.strategy.tree
+    assert not tree.non_primitive_leaves()  # every leaf in the tree ended primitive
+    assert any(e["kind"] == "relabel" for e in tree.event_log)  # ... through the map
+    # the tree did most of the work: the frontier fallback drove under a tenth of the steps
+    assert mission.strategy.frontier_fallback_steps < 0.1 * mission.state.step
     assert mission.coverage.coverage >= 0.95
 
 
@@ -46,8 +51,8 @@ def test_classic_tree_in_the_loop_world_under_a_step_cap():
     mission = gnt_mission("loop", map_aware=False, fallback=False)
     terminated = mission.run(1500)
     tree = mission.strategy.tree
-    assert terminated in ("stuck", "max_steps", "complete")
-    assert mission.coverage.coverage < 0.95
-    # nothing unexplored is silently forgotten: it is either still in the tree or orphaned
-    if terminated != "max_steps":
-        assert tree.non_primitive_leaves() or tree.orphans or mission.strategy.skip
+    # the classic tree does not finish the ring (recorded, not a goal) ...
+    assert terminated != "complete" and mission.coverage.coverage < 0.95
+    # ... and knows it: what it could not explore is still in the tree, orphaned or skipped
+    assert tree.non_primitive_leaves() or tree.orphans or mission.strategy.skip
+    assert not any(e["kind"] == "relabel" for e in tree.event_log)  # no map-aware relabels
