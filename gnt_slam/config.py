@@ -148,6 +148,8 @@ class GntConfig(_Section):
     chase_timeout_s: float = Field(60.0, gt=0.0)  # a chase that lasts longer has failed
     max_pushes: int = Field(3, ge=0)  # viewpoint moved further round a gap that stays, at most
     push_factor: float = Field(1.5, gt=1.0)  # each push moves it this much further out
+    min_target_distance_m: float = Field(0.5, ge=0.0)  # a gap this close is being crossed
+    max_chases_per_place: int = Field(4, ge=1)  # chases started within blacklist_radius_m
 
 
 class PlanningConfig(_Section):

@@ -112,6 +112,7 @@ class GntStrategy:
         self._chase_start_step = 0
         self._goal_offset: np.ndarray | None = None  # chase viewpoint relative to the gap
         self._sighting_xy: dict[int, np.ndarray] = {}  # robot position when each gap was seen
+        self._chase_starts_xy: list[np.ndarray] = []  # where each chase's gap was
 
     # --- map-aware primitives: what fraction of a gap's hidden wedge has the map seen? -----
     def _seen_fraction(self, ctx: DecisionContext):
@@ -170,6 +171,19 @@ class GntStrategy:
         r = self._planning.blacklist_radius_m
         return any(float(np.hypot(*(gap.mean_xy - xy))) < r for xy in self._skipped_xy)
 
+    def _choosable(self, gap: TrackedGap, robot_xy: np.ndarray) -> bool:
+        """Not a target: a gap the robot stands at (it is crossing it), one where a chase
+        failed, or a place chased ``max_chases_per_place`` times already (gaps at a doorway
+        flicker under new ids as the robot passes it; without this it could dither there)."""
+        cfg = self._gnt_config
+        if float(np.hypot(*(gap.mean_xy - robot_xy))) < cfg.min_target_distance_m:
+            return False
+        if self._near_skipped(gap):
+            return False
+        r = self._planning.blacklist_radius_m
+        starts = sum(float(np.hypot(*(gap.mean_xy - xy))) < r for xy in self._chase_starts_xy)
+        return starts < cfg.max_chases_per_place
+
     def _end_finished_chase(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
         """A chase ends when its gap disappears or stops needing one; a failed one is skipped."""
         gap = gaps.get(self.target)
@@ -224,13 +238,15 @@ class GntStrategy:
         if self.target is None:
 
             def cost(gap: TrackedGap) -> float:
-                if self._near_skipped(gap):
+                if not self._choosable(gap, robot_xy):
                     return math.inf
                 return ctx.path_cost(self._viewpoint(gap, robot_xy))
 
             self.target = self.tree.next_target(cost, skip=frozenset(self.skip))
             self._chase_start_step = ctx.step
             self._goal_offset = None
+            if self.target is not None:
+                self._chase_starts_xy.append(gaps[self.target].mean_xy.copy())
             if self.target is None:
                 if self.tree.applies < self._gnt_config.warmup_steps:
                     return Decision(None, target="waiting for gaps")
