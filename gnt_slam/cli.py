@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 
+from gnt_slam.determinism import pin_to_one_core
 from gnt_slam.errors import GntSlamError
 
 app = typer.Typer(
@@ -53,6 +54,7 @@ def explore(
     gif: Annotated[bool, typer.Option("--gif", help="Also write exploration.gif.")] = False,
 ) -> None:
     """Explore a world with a strategy and a mapper; write a run folder."""
+    pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
     from gnt_slam.explore.run import run_explore
 
     metrics = run_explore(
@@ -98,6 +100,7 @@ def slam(
     max_scans: Annotated[int | None, typer.Option(help="Process only the first N scans.")] = None,
 ) -> None:
     """SLAM on a real CARMEN laser log; write trajectories, pose graph, maps and figures."""
+    pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
     from gnt_slam.eval.log_slam import run_log_slam
 
     metrics = run_log_slam(log, out, config_path=config, max_scans=max_scans, progress=True)

@@ -28,6 +28,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from gnt_slam.config import GntSlamConfig, dump_config
+from gnt_slam.determinism import init_worker
 from gnt_slam.errors import ConfigError
 from gnt_slam.eval.summary import csv_row, write_figures, write_results_csv, write_summary
 from gnt_slam.explore.run import resolve_config
@@ -215,8 +216,10 @@ def execute_runs(jobs: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, worke
     with tqdm(total=len(jobs), initial=len(outcomes), disable=not progress, unit="run",
               desc="benchmark") as bar:
         if pending:
-            with ProcessPoolExecutor(max_workers=min(workers, len(pending)),
-                                     mp_context=_pool_context()) as pool:
+            context = _pool_context()
+            with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context,
+                                     initializer=init_worker,
+                                     initargs=(context.Value("i", 0),)) as pool:
                 futures = {pool.submit(execute_run, spec, config, spec.folder(out_dir)): spec
                            for spec, config in pending}
                 for future in as_completed(futures):

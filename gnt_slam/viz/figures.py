@@ -23,6 +23,8 @@ TRUE_TRAJECTORY_COLOUR = "0.55"
 GOAL_COLOUR = "tab:purple"
 STRATEGY_COLOURS = {"gnt": "tab:blue", "frontier": "tab:orange"}
 FIG_DPI = 110
+TREE_MAX_NODES = 30  # larger trees are drawn to depth TREE_SHOWN_DEPTH, with a count of the rest
+TREE_SHOWN_DEPTH = 2
 
 
 def draw_true_walls(ax: Axes, segments_xy: np.ndarray) -> list:
@@ -48,10 +50,15 @@ def draw_mission_view(
         artists += ax_map.plot(*goal_xy, "*", color=GOAL_COLOUR, markersize=12, label="goal")
     if ax_tree is not None:
         ax_tree.set_axis_off()
+        title = "Gap Navigation Tree"
         if snap.tree:
             graph = nx.node_link_graph(snap.tree, directed=True, edges="edges")
-            artists += draw_tree(ax_tree, graph, chased=snap.chased_id)
-        ax_tree.set_title("Gap Navigation Tree")
+            shown = readable_tree(graph)
+            if shown.number_of_nodes() < graph.number_of_nodes():
+                title += (f" ({graph.number_of_nodes() - 1} nodes; "
+                          f"depth <= {TREE_SHOWN_DEPTH} shown)")
+            artists += draw_tree(ax_tree, shown, chased=snap.chased_id)
+        ax_tree.set_title(title)
     return artists
 
 
@@ -65,6 +72,14 @@ def _draw_snapshot_panel(ax_map: Axes, ax_tree: Axes | None, mission, snap: Snap
     ax_map.plot(true_xy[:, 0], true_xy[:, 1], ":", color=TRUE_TRAJECTORY_COLOUR, label="true path")
     record = mission.recorder.steps[min(snap.step, len(mission.recorder.steps) - 1)]
     ax_map.set_title(f"step {snap.step}: {snap.target or 'idle'}, coverage {record.coverage:.2f}")
+
+
+def readable_tree(graph: nx.DiGraph, root="root") -> nx.DiGraph:
+    """The tree itself when small; else its top TREE_SHOWN_DEPTH levels (child order kept)."""
+    if graph.number_of_nodes() <= TREE_MAX_NODES or root not in graph:
+        return graph
+    depth = nx.single_source_shortest_path_length(graph, root, cutoff=TREE_SHOWN_DEPTH)
+    return graph.subgraph(n for n, d in depth.items() if d <= TREE_SHOWN_DEPTH).copy()
 
 
 def mission_figure(mission, snap: Snapshot | None = None) -> Figure:

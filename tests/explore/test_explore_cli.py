@@ -120,3 +120,20 @@ def test_interrupted_run_still_writes_its_folder(tmp_path, monkeypatch):
     assert metrics["terminated"] == "interrupted" and metrics["steps"] == 40
     saved = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert saved["terminated"] == "interrupted"
+
+
+@pytest.mark.slow
+def test_same_seed_gives_the_same_run(tmp_path):
+    """Pinned to one core (gnt_slam/determinism.py), two CLI runs with one seed are identical
+    to the last digit: the SLAM estimate, hence every decision, repeats."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "GNT_SLAM_ALL_CORES"}
+    for name in ("a", "b"):
+        cmd = [sys.executable, "-m", "gnt_slam.cli", "explore", "--world", "paper_corridor",
+               "--seed", "3", "--max-steps", "200", "--out", str(tmp_path / name)]
+        subprocess.run(cmd, check=True, env=env, capture_output=True)
+    for f in ("trajectory_gt.tum", "trajectory_est.tum", "pose_graph.g2o"):
+        assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
