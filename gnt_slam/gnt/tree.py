@@ -41,6 +41,7 @@ import networkx as nx
 from gnt_slam.config import GntConfig
 from gnt_slam.gaps.types import EventKind, GapEvent, TrackedGap
 from gnt_slam.gnt import operations as ops
+from gnt_slam.gnt.hiding import MissedMerges
 from gnt_slam.gnt.journal import (
     Journal,
     JournalEntry,
@@ -61,7 +62,7 @@ class TreeError(ValueError):
     """A caller asked the tree for something impossible (e.g. rolling back too far)."""
 
 
-class GapNavigationTree:
+class GapNavigationTree(MissedMerges):
     def __init__(self, config: GntConfig | None = None) -> None:
         self.config = config if config is not None else GntConfig()
         self.graph: nx.DiGraph = ops.new_tree()
@@ -107,51 +108,6 @@ class GapNavigationTree:
             self._settle_orphans(step, seen_fraction)
         self._last_seen.update(self._gaps_by_id)
 
-    def _settle_orphans(self, step: int, seen_fraction: SeenFraction) -> None:
-        for gap_id, gap in list(self.orphans.items()):
-            if self._seen(seen_fraction, gap):
-                del self.orphans[gap_id]
-                self.event_log.append({"step": step, "kind": "orphan_seen", "before": [gap_id]})
-
-    # --- missed merges (beyond the paper): unexplored space never just vanishes ---------------
-
-    def _hider(self, gaps: list[TrackedGap], seen_fraction: SeenFraction | None, occluded):
-        """With map-aware primitives, a root child that stops being tracked while it still
-        hides unseen space, and whose tangent point is now behind a wall (or which is a merged
-        gap, whose children cannot all have been crossed at once), did not disappear: the
-        robot's own motion put it behind another gap (a merge or split the tracker missed, the
-        paper's failure mode). Returns a function giving the tracked gap nearest to it in
-        bearing, and whether it lies clockwise of that gap, or None when the node may go."""
-        if not (self.config.map_aware_primitives and seen_fraction and occluded):
-            return lambda gap_id: None
-
-        def hider(gap_id: int) -> tuple[int, bool] | None:
-            last = self._last_seen.get(gap_id)
-            others = [g for g in gaps if g.id != gap_id and g.id in self.graph]
-            # a leaf in sight really disappeared (the robot crossed it); a merged gap that
-            # vanishes hides its children somewhere, and an occluded one went behind a wall
-            if last is None or not others:
-                return None
-            if self.graph.out_degree(gap_id) == 0 and not occluded(last):
-                return None
-            if not self._hides_unseen(gap_id, seen_fraction):
-                return None
-            diffs = [math.remainder(last.bearing_rad - g.bearing_rad, math.tau) for g in others]
-            k = min(range(len(others)), key=lambda i: abs(diffs[i]))
-            return others[k].id, diffs[k] < 0.0
-
-        return hider
-
-    def _hides_unseen(self, gap_id: int, seen_fraction: SeenFraction) -> bool:
-        """Some non-primitive leaf under ``gap_id`` hides space the map has not seen."""
-        for leaf in leaves_of(self.graph, gap_id):
-            if self.graph.nodes[leaf]["primitive"]:
-                continue
-            last = self._last_seen.get(leaf)
-            if last is None or not self._seen(seen_fraction, last):
-                return True
-        return False
-
     def _first_observation(self, step: int, events: list[GapEvent], gaps: list[TrackedGap]):
         note = "taken in by the first observation" if gaps else "before the first observation"
         for ev in events:
@@ -196,17 +152,6 @@ class GapNavigationTree:
             return str(err)
         self.event_log.append({**_event_json(event), "applied": True})
         return None
-
-    def _disappear_or_hide(self, event: GapEvent, hide: Callable) -> None:
-        gap_id = event.before[0] if event.before else None
-        occluder = hide(gap_id) if gap_id in self.graph else None
-        if occluder is None:
-            ops.disappear(self.graph, event)
-        else:
-            ops.hide_under(self.graph, gap_id, *occluder)
-            self.event_log.append(
-                {"step": event.step, "kind": "hide", "before": [gap_id], "after": [occluder[0]]}
-            )
 
     def _check_root(
         self,
