@@ -143,7 +143,6 @@ class GntConfig(_Section):
     map_aware_primitives: bool = True  # relabel a leaf primitive once the map saw its hidden space
     seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)  # seen share of the wedge
     warmup_steps: int = Field(5, ge=0)  # is_complete() False before this many applies
-    wedge_spacing_m: float = Field(0.2, gt=0.0)  # sample spacing of occluded_wedge_points
     frontier_fallback: bool = True  # when the tree has no target, visit any frontier left
     chase_timeout_s: float = Field(60.0, gt=0.0)  # a chase that lasts longer has failed
     max_pushes: int = Field(3, ge=0)  # viewpoint moved further round a gap that stays, at most

@@ -83,6 +83,3 @@ class KeyframeMap:
             self._dirty = False
         return self._point_map
 
-    def keyframe_points_robot(self, k: int) -> np.ndarray:
-        """Voxelised robot-frame points of keyframe k (the ICP inputs)."""
-        return self._points_robot[k]

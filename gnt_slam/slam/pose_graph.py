@@ -109,5 +109,3 @@ class PoseGraph:
     def values(self) -> gtsam.Values:
         return self._estimate
 
-    def total_error(self) -> float:
-        return float(self._all_factors.error(self._estimate))

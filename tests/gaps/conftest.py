@@ -9,24 +9,19 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from gnt_slam.sim.raycast import raycast as sim_raycast
 from gnt_slam.slam.point_map import PointMap
 
 
 def raycast(segments_xy, T_world_robot, fov_rad=np.pi, n_beams=181, max_range_m=8.0):
-    """Endpoints (world frame) of the beams that hit a segment within range."""
-    angles = np.linspace(-fov_rad / 2, fov_rad / 2, n_beams)
-    u = np.column_stack([np.cos(angles + T_world_robot[2]), np.sin(angles + T_world_robot[2])])
-    o = T_world_robot[:2]
-    p, s = segments_xy[:, :2], segments_xy[:, 2:] - segments_xy[:, :2]
-    cross = u[:, None, 0] * s[None, :, 1] - u[:, None, 1] * s[None, :, 0]  # (B, M)
-    po = p - o
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = (po[None, :, 0] * s[None, :, 1] - po[None, :, 1] * s[None, :, 0]) / cross
-        t = (po[None, :, 0] * u[:, None, 1] - po[None, :, 1] * u[:, None, 0]) / cross
-    r = np.where((np.abs(cross) > 1e-12) & (r > 1e-9) & (t >= 0) & (t <= 1), r, np.inf)
-    rmin = r.min(axis=1)
-    hit = rmin < max_range_m
-    return o + u[hit] * rmin[hit, None]
+    """Endpoints (world frame) of the beams that hit a segment within range (the project's
+    exact raycaster, gnt_slam.sim.raycast)."""
+    angles = np.linspace(-fov_rad / 2, fov_rad / 2, n_beams) + T_world_robot[2]
+    ranges = sim_raycast(T_world_robot[:2], angles, segments_xy, max_range_m)
+    hit = ranges < max_range_m
+    return T_world_robot[:2] + ranges[hit, None] * np.column_stack(
+        [np.cos(angles[hit]), np.sin(angles[hit])]
+    )
 
 
 def scan_map(segments_xy, poses, noise_m=0.0, seed=0, **laser):
@@ -40,8 +35,9 @@ def scan_map(segments_xy, poses, noise_m=0.0, seed=0, **laser):
 def t_junction():
     """Corridor y in [-1, 1] from x = -1 to x = 12, with an opening in the north wall at
     x in [4, 5.5] leading to a side corridor up to y = 7."""
-    south = polyline((-1, 1), (-1, -1), (12, -1), (12, 1), (5.5, 1), (5.5, 7), (4, 7), (4, 1),
-                     (-1, 1))
+    south = polyline(
+        (-1, 1), (-1, -1), (12, -1), (12, 1), (5.5, 1), (5.5, 7), (4, 7), (4, 1), (-1, 1)
+    )
     return south
 
 
@@ -60,14 +56,22 @@ def l_corridor():
 
 def straight_corridor(length_m, half_width_m=1.0):
     return polyline(
-        (0, half_width_m), (-1, half_width_m), (-1, -half_width_m), (length_m, -half_width_m),
-        (length_m, half_width_m), (0, half_width_m),
+        (0, half_width_m),
+        (-1, half_width_m),
+        (-1, -half_width_m),
+        (length_m, -half_width_m),
+        (length_m, half_width_m),
+        (0, half_width_m),
     )
 
 
 @pytest.fixture
 def scenes():
     return SimpleNamespace(
-        raycast=raycast, scan_map=scan_map, polyline=polyline, l_corridor=l_corridor,
-        straight_corridor=straight_corridor, t_junction=t_junction,
+        raycast=raycast,
+        scan_map=scan_map,
+        polyline=polyline,
+        l_corridor=l_corridor,
+        straight_corridor=straight_corridor,
+        t_junction=t_junction,
     )

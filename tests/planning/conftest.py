@@ -8,34 +8,30 @@ import pytest
 from gnt_slam.config import PlanningConfig, RobotConfig
 from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from gnt_slam.scan import LaserScan
+from gnt_slam.sim.raycast import raycast as sim_raycast
 from gnt_slam.slam.base import Keyframe
 
 
 def box_segments(xmin, ymin, xmax, ymax) -> np.ndarray:
-    return np.array([
-        [xmin, ymin, xmax, ymin], [xmax, ymin, xmax, ymax],
-        [xmax, ymax, xmin, ymax], [xmin, ymax, xmin, ymin],
-    ], dtype=float)
+    return np.array(
+        [
+            [xmin, ymin, xmax, ymin],
+            [xmax, ymin, xmax, ymax],
+            [xmax, ymax, xmin, ymax],
+            [xmin, ymax, xmin, ymin],
+        ],
+        dtype=float,
+    )
 
 
 def raycast(segments_xy, T_world_robot, angles_rad, max_range_m) -> np.ndarray:
-    """Exact ranges along each beam to the nearest segment (max_range_m if none)."""
-    th = angles_rad + T_world_robot[2]
-    d = np.column_stack([np.cos(th), np.sin(th)])  # (B, 2)
-    a = segments_xy[:, :2]
-    e = segments_xy[:, 2:] - a  # (M, 2)
-    w = a - T_world_robot[:2]
-    denom = d[:, None, 0] * e[None, :, 1] - d[:, None, 1] * e[None, :, 0]  # d x e
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (w[None, :, 0] * e[None, :, 1] - w[None, :, 1] * e[None, :, 0]) / denom
-        u = (w[None, :, 0] * d[:, None, 1] - w[None, :, 1] * d[:, None, 0]) / denom
-    ok = (np.abs(denom) > 1e-12) & (t > 1e-9) & (u >= 0.0) & (u <= 1.0)
-    r = np.where(ok, t, np.inf).min(axis=1)
-    return np.where(r < max_range_m, r, max_range_m)
+    """Exact ranges along robot-frame beams (the project's raycaster, gnt_slam.sim.raycast)."""
+    return sim_raycast(T_world_robot[:2], angles_rad + T_world_robot[2], segments_xy, max_range_m)
 
 
-def make_keyframes(segments_xy, poses, max_range_m=8.0, n_beams=360, fov_rad=2 * np.pi,
-                   nan_mask=None) -> list[Keyframe]:
+def make_keyframes(
+    segments_xy, poses, max_range_m=8.0, n_beams=360, fov_rad=2 * np.pi, nan_mask=None
+) -> list[Keyframe]:
     angles = -fov_rad / 2 + fov_rad * np.arange(n_beams) / n_beams
     keyframes = []
     for i, T in enumerate(np.asarray(poses, dtype=float)):
