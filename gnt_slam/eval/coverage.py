@@ -6,11 +6,12 @@ start cell (scipy.ndimage.label); a cell is covered once, from a true pose of th
 its centre was within max range and the field of view and had a clear line of sight.
 
 Line of sight is evaluated with a fan of noise-free rays dense enough that neighbouring rays are
-at most a quarter cell apart at max range (n >= 4 fov r_max / res); a cell at bearing phi and
-distance d is visible when d <= r(phi), with r(phi) linearly interpolated between rays. Each
-update touches only the cells inside the sensor's range box, so it is cheap and incremental;
-:func:`coverage_from_trajectory` runs the same update over a list of poses, so incremental and
-batch coverage agree exactly.
+at most half a cell apart at max range (n >= 2 fov r_max / res), cast by the world's own
+raycaster (grid marching on a raster world); a cell at bearing phi and distance d is visible when
+d <= r(phi), with r(phi) linearly interpolated between rays. Each update tests only the unseen
+reachable cells that the fan's visibility polygon touches (a scan-line fill of the range box), so
+its cost follows the newly seen area, not the building; :func:`coverage_from_trajectory` runs the
+same update over a list of poses, so incremental and batch coverage agree exactly.
 """
 
 from __future__ import annotations
@@ -18,30 +19,36 @@ from __future__ import annotations
 import logging
 
 import numpy as np
+from PIL import Image, ImageDraw
 from scipy import ndimage
 
 from gnt_slam.config import LaserConfig
 from gnt_slam.geometry import wrap_angle
-from gnt_slam.sim.raycast import raycast
+from gnt_slam.sim.raycast import Raycaster, make_raycaster
 from gnt_slam.world.model import World
 
 log = logging.getLogger(__name__)
 
-RAY_OVERSAMPLING = 4.0  # rays per cell width of arc at max range
+RAY_OVERSAMPLING = 2.0  # rays per cell width of arc at max range
 DEFAULT_RESOLUTION_M = 0.05
 
 
 class CoverageTracker:
     """CoverageTracker(world, laser_config, resolution_m).update(T_world_robot) -> coverage."""
 
-    def __init__(self, world: World, laser: LaserConfig, resolution_m: float | None = None):
+    def __init__(
+        self, world: World, laser: LaserConfig, resolution_m: float | None = None,
+        raycaster: Raycaster | None = None,
+    ):
         if resolution_m is None:
             resolution_m = world.raster.resolution_m if world.raster else DEFAULT_RESOLUTION_M
         self.world = world
         self.laser = laser
         self.resolution_m = float(resolution_m)
+        self.raycaster = raycaster if raycaster is not None else make_raycaster(world)
         occupied, self.origin_xy = world.occupancy_raster(self.resolution_m)
         self.reachable = reachable_cells(occupied, self.origin_xy, self.resolution_m, world.start)
+        del occupied
         self.n_reachable = int(self.reachable.sum())
         self.covered = np.zeros_like(self.reachable)
         self.n_covered = 0
@@ -58,17 +65,23 @@ class CoverageTracker:
     def update(self, T_world_robot: np.ndarray) -> float:
         """Mark the reachable cells visible from this true pose; returns the coverage."""
         T = np.asarray(T_world_robot, dtype=float)
-        rows, cols = self._cells_in_range(T)
-        if rows.size:
-            seen = self._visible(T, rows, cols)
-            r, c = rows[seen], cols[seen]
-            new = ~self.covered[r, c]
-            self.covered[r[new], c[new]] = True
-            self.n_covered += int(new.sum())
+        window = self._window(T)
+        if window is None:
+            return self.coverage
+        (r0, r1), (c0, c1) = window
+        ranges = self.raycaster.cast(T[:2], self.ray_angles_rad + T[2], self.laser.max_range_m)
+        # candidates: reachable, not yet covered cells the visibility polygon touches
+        touched = self._polygon_touches(T, ranges, r0, r1, c0, c1)
+        unseen = self.reachable[r0:r1, c0:c1] & ~self.covered[r0:r1, c0:c1]
+        rows, cols = np.nonzero(touched & unseen)
+        rows, cols = rows + r0, cols + c0
+        seen = self._centre_visible(T, ranges, rows, cols)
+        self.covered[rows[seen], cols[seen]] = True
+        self.n_covered += int(np.count_nonzero(seen))
         return self.coverage
 
-    def _cells_in_range(self, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Reachable, not yet covered cells in the max-range box around the pose."""
+    def _window(self, T: np.ndarray):
+        """Row and column ranges of the max-range box around the pose (None: off the grid)."""
         res, R = self.resolution_m, self.laser.max_range_m
         H, W = self.reachable.shape
         lo = np.floor((T[:2] - R - self.origin_xy) / res).astype(int)
@@ -76,29 +89,37 @@ class CoverageTracker:
         c0, r0 = np.maximum(lo, 0)
         c1, r1 = np.minimum(hi + 1, [W, H])
         if c0 >= c1 or r0 >= r1:
-            return np.zeros(0, int), np.zeros(0, int)
-        window = self.reachable[r0:r1, c0:c1] & ~self.covered[r0:r1, c0:c1]
-        rows, cols = np.nonzero(window)
-        return rows + r0, cols + c0
+            return None
+        return (int(r0), int(r1)), (int(c0), int(c1))
 
-    def _visible(self, T: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    def _polygon_touches(self, T, ranges, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """Bool window: the cells the visibility polygon (the ray fan's end points, and the pose
+        for a fan of less than a full circle) touches, filled with its outline by PIL's
+        scan-line rasteriser, a superset of the cells whose centre it contains. This costs the
+        cells of the window once instead of an angle test for every unseen cell in range."""
+        bearings = self.ray_angles_rad + T[2]
+        ends = T[:2] + ranges[:, None] * np.column_stack([np.cos(bearings), np.sin(bearings)])
+        if not self._full_circle:
+            ends = np.vstack([T[:2], ends])
+        px = (ends - self.origin_xy) / self.resolution_m - (c0, r0)  # pixel j spans [j, j + 1)
+        img = Image.new("1", (c1 - c0, r1 - r0), 0)
+        ImageDraw.Draw(img).polygon(px.ravel().tolist(), fill=1, outline=1)
+        return np.asarray(img, dtype=bool)
+
+    def _centre_visible(self, T, ranges, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """The definition: centre within range and field of view, and d <= r(phi)."""
         res = self.resolution_m
         dx = self.origin_xy[0] + (cols + 0.5) * res - T[0]
         dy = self.origin_xy[1] + (rows + 0.5) * res - T[1]
         d = np.hypot(dx, dy)
         bearing = wrap_angle(np.arctan2(dy, dx) - T[2])  # robot-frame bearing of the cell centre
-        candidate = d <= self.laser.max_range_m
+        visible = d <= self.laser.max_range_m
         if not self._full_circle:
-            candidate &= np.abs(bearing) <= 0.5 * self.laser.fov_rad
-        if not candidate.any():
-            return candidate
-        ranges = raycast(T[:2], self.ray_angles_rad + T[2], self.world.segments_xy,
-                         self.laser.max_range_m)
-        angles = self.ray_angles_rad
+            visible &= np.abs(bearing) <= 0.5 * self.laser.fov_rad
         period = 2 * np.pi if self._full_circle else None
-        r_at = np.interp(bearing[candidate], angles, ranges, period=period)
-        candidate[candidate] = d[candidate] <= r_at  # clear line of sight to the centre
-        return candidate
+        r_at = np.interp(bearing[visible], self.ray_angles_rad, ranges, period=period)
+        visible[visible] = d[visible] <= r_at  # clear line of sight to the centre
+        return visible
 
 
 def reachable_cells(occupied, origin_xy, resolution_m, start) -> np.ndarray:

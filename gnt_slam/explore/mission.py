@@ -32,7 +32,7 @@ from gnt_slam.world import World
 
 log = logging.getLogger(__name__)
 
-STAGES = ("sim", "slam", "gaps", "gnt", "planning")
+STAGES = ("sim", "eval", "slam", "gaps", "gnt", "planning", "record")  # timed per step
 
 
 def make_strategy(name: str, config: GntSlamConfig) -> Strategy:
@@ -99,8 +99,10 @@ class Mission:
         self._step_ms[stage] += 1e3 * (time.perf_counter() - t0)
 
     def _flush_timing(self) -> None:
-        for stage, ms in self._step_ms.items():
-            self.state.timing_ms[stage].append(ms)
+        """One entry per stage per step (0 for a stage the step skipped), and the step total."""
+        for stage in STAGES:
+            self.state.timing_ms[stage].append(self._step_ms.get(stage, 0.0))
+        self.state.timing_ms["step"].append(sum(self._step_ms.values()))
         self._step_ms = defaultdict(float)
 
     def step(self) -> Decision:
@@ -113,7 +115,8 @@ class Mission:
         else:
             decision = self._decide(k, T_map_robot, gaps, events)
             command = self._navigate(T_map_robot, decision)
-        self._record(k, obs, T_map_robot, decision)
+        with self._timed("record"):
+            self._record(k, obs, T_map_robot, decision)
         with self._timed("sim"):
             self._obs = self.sim.step(*command)
         self._flush_timing()
@@ -127,7 +130,8 @@ class Mission:
     def _map(self, obs) -> np.ndarray:
         """Evaluation sees the true pose; the mapper gets the scan and odometry (a perfect
         odometer for the ground-truth ablation). Returns the pose estimate."""
-        self.coverage.update(obs.T_world_robot)
+        with self._timed("eval"):
+            self.coverage.update(obs.T_world_robot)
         with self._timed("slam"):
             ground_truth = self.config.explore.mapping == "ground-truth"
             self.mapper.update(obs.scan, obs.T_world_robot if ground_truth else obs.T_odom_robot)
@@ -225,11 +229,20 @@ class Mission:
             self.state.terminated = "interrupted"
         return self.state.terminated
 
-    def median_timing_ms(self) -> dict[str, float]:
-        return {
-            s: float(np.median(self.state.timing_ms[s])) if self.state.timing_ms[s] else 0.0
-            for s in STAGES
-        }
+    def timing_summary_ms(self) -> dict[str, dict[str, float]]:
+        """Per stage (and the whole step): mean, median and p95 [ms per step]. A median alone
+        hides the slow steps (keyframes, replans) a user waits for."""
+        out = {}
+        for stage in (*STAGES, "step"):
+            ms = np.asarray(self.state.timing_ms.get(stage, []), dtype=float)
+            if ms.size == 0:
+                ms = np.zeros(1)
+            out[stage] = {
+                "mean": round(float(ms.mean()), 3),
+                "median": round(float(np.median(ms)), 3),
+                "p95": round(float(np.percentile(ms, 95)), 3),
+            }
+        return out
 
     @property
     def sim_time_s(self) -> float:

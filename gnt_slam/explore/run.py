@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import resource
 import time
 from pathlib import Path
 
@@ -62,10 +63,16 @@ def keyframe_ate(mission: Mission) -> tuple[float, float]:
     return ate_rmse(est, true), ate_rmse(odom, true)
 
 
+def peak_rss_mib() -> float:
+    """Peak resident set size of this process [MiB] (Linux reports ru_maxrss in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
     cfg = mission.config
     ate, ate_odom = keyframe_ate(mission)
     tree = getattr(mission.strategy, "tree", None)
+    timing = mission.timing_summary_ms()
     return {
         "world": world.name,
         "strategy": cfg.explore.strategy,
@@ -92,7 +99,10 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "gap_events": {
             k: mission.state.gap_events.get(k, 0) for k in ("appear", "disappear", "split", "merge")
         },
-        "timing_ms": {k: round(v, 3) for k, v in mission.median_timing_ms().items()},
+        "timing_ms": timing,
+        "step_time_ms": timing["step"],
+        "real_time_factor": round(mission.sim_time_s / wall_time_s, 2) if wall_time_s > 0 else None,
+        "peak_rss_mib": round(peak_rss_mib(), 1),
     }
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from gnt_slam.config import LaserConfig
 from gnt_slam.scan import LaserScan
-from gnt_slam.sim.raycast import raycast
+from gnt_slam.sim.raycast import Raycaster, make_raycaster
 from gnt_slam.world.model import World
 
 
@@ -26,8 +26,12 @@ def beam_angles(config: LaserConfig) -> np.ndarray:
 class Laser:
     """Laser(world, config, rng).scan(T_world_robot) -> LaserScan."""
 
-    def __init__(self, world: World, config: LaserConfig, rng: np.random.Generator):
+    def __init__(
+        self, world: World, config: LaserConfig, rng: np.random.Generator,
+        raycaster: Raycaster | None = None,
+    ):
         self.world = world
+        self.raycaster = raycaster if raycaster is not None else make_raycaster(world)
         self.config = config
         self.rng = rng
         self.angles_rad = beam_angles(config)
@@ -35,9 +39,8 @@ class Laser:
     def true_ranges(self, T_world_robot: np.ndarray, angles_rad: np.ndarray | None = None):
         """Noise-free ranges (capped at max range) along robot-frame bearings."""
         angles = self.angles_rad if angles_rad is None else angles_rad
-        return raycast(
-            T_world_robot[:2], angles + T_world_robot[2], self.world.segments_xy,
-            self.config.max_range_m,
+        return self.raycaster.cast(
+            T_world_robot[:2], angles + T_world_robot[2], self.config.max_range_m
         )
 
     def scan(self, T_world_robot: np.ndarray, stamp_s: float = 0.0) -> LaserScan:

@@ -1,4 +1,5 @@
-"""Vectorised 2D raycasting: every beam against every (nearby) wall segment at once.
+"""Vectorised 2D raycasting: every beam against every (nearby) wall segment at once; and the
+factory that picks grid marching for raster worlds (:func:`make_raycaster`).
 
 Ray p + t d (|d| = 1, t >= 0) meets segment a + u e (0 <= u <= 1) where
     t = (a - p) x e / (d x e),   u = (a - p) x d / (d x e)       (2D cross product x)
@@ -7,7 +8,12 @@ and the range of a beam is the smallest such t, or max range when there is none.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
+
+from gnt_slam.sim.grid_raycast import GridRaycaster
+from gnt_slam.world.model import World
 
 _CHUNK = 2_000_000  # beams x segments evaluated at once
 _PARALLEL_EPS = 1e-12
@@ -48,3 +54,30 @@ def raycast(
         t = np.where(hit, t, np.inf).min(axis=1)
         ranges[k : k + step] = np.minimum(t, max_range_m)
     return ranges
+
+
+class Raycaster(Protocol):
+    def cast(
+        self, origin_xy: np.ndarray, angles_world_rad: np.ndarray, max_range_m: float
+    ) -> np.ndarray:
+        """(N,) exact noise-free ranges [m] along world-frame bearings, capped at max range."""
+        ...
+
+
+class SegmentRaycaster:
+    """A polygon world's walls as segments (:func:`raycast`)."""
+
+    def __init__(self, segments_xy: np.ndarray):
+        self.segments_xy = segments_xy
+
+    def cast(self, origin_xy, angles_world_rad, max_range_m) -> np.ndarray:
+        return raycast(origin_xy, angles_world_rad, self.segments_xy, max_range_m)
+
+
+def make_raycaster(world: World) -> Raycaster:
+    """A raster world marches its own grid (:mod:`gnt_slam.sim.grid_raycast`): the segments of a
+    floor-plan bitmap number in the thousands. A polygon world intersects its few segments."""
+    if world.raster is not None:
+        r = world.raster
+        return GridRaycaster(r.occupied, r.origin_xy, r.resolution_m)
+    return SegmentRaycaster(world.segments_xy)

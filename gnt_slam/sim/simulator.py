@@ -18,6 +18,7 @@ from gnt_slam.geometry import wrap_angle
 from gnt_slam.scan import LaserScan
 from gnt_slam.sim.laser import Laser
 from gnt_slam.sim.odometry import apply_delta, odometry_delta, sample_delta
+from gnt_slam.sim.raycast import make_raycaster
 from gnt_slam.world.model import World
 
 log = logging.getLogger(__name__)
@@ -59,11 +60,12 @@ class Simulator:
         self.world = world
         self.config = config
         self.seed = seed
+        self.raycaster = make_raycaster(world)  # built once: a raster's distance field
         self.reset()
 
     def reset(self) -> SimObservation:
         self.rng = np.random.default_rng(self.seed)
-        self.laser = Laser(self.world, self.config.laser, self.rng)
+        self.laser = Laser(self.world, self.config.laser, self.rng, self.raycaster)
         self.T_world_robot = self.world.start.copy()
         self.T_odom_robot = self.world.start.copy()
         self.t_s = 0.0

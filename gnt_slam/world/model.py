@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import shapely
+from scipy import ndimage
+from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
 log = logging.getLogger(__name__)
@@ -29,6 +32,44 @@ class NativeRaster:
     occupied: np.ndarray  # bool (H, W), row 0 at origin y (already flipped from image rows)
     origin_xy: np.ndarray  # lower-left corner of cell (0, 0), metres
     resolution_m: float
+
+
+class RasterWalls:
+    """Exact wall clearance of a raster world: the nearest wall-cell box among the wall cells
+    that border free space (a kd-tree of their centres; the nearest box is among the nearest
+    few centres)."""
+
+    K_NEAREST = 8
+
+    def __init__(self, raster: NativeRaster):
+        self.raster = raster
+        occ = raster.occupied
+        border = occ & ndimage.binary_dilation(~occ, structure=np.ones((3, 3), bool))
+        rows, cols = np.nonzero(border)
+        res = raster.resolution_m
+        self.centres_xy = raster.origin_xy + (np.column_stack([cols, rows]) + 0.5) * res
+        self.tree = cKDTree(self.centres_xy) if len(self.centres_xy) else None
+
+    def in_free_cell(self, points_xy: np.ndarray) -> np.ndarray:
+        r = self.raster
+        ij = np.floor((points_xy - r.origin_xy) / r.resolution_m).astype(np.int64)
+        H, W = r.occupied.shape
+        ok = (ij[:, 0] >= 0) & (ij[:, 0] < W) & (ij[:, 1] >= 0) & (ij[:, 1] < H)
+        free = np.zeros(len(points_xy), dtype=bool)
+        free[ok] = ~r.occupied[ij[ok, 1], ij[ok, 0]]
+        return free
+
+    def clearance(self, points_xy: np.ndarray) -> np.ndarray:
+        points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        if self.tree is None:
+            return np.full(len(points_xy), np.inf)
+        k = min(self.K_NEAREST, len(self.centres_xy))
+        _, idx = self.tree.query(points_xy, k=k)
+        idx = idx.reshape(len(points_xy), k)
+        # distance from a point to an axis-aligned box of half-width res / 2
+        half = 0.5 * self.raster.resolution_m
+        off = np.maximum(np.abs(points_xy[:, None, :] - self.centres_xy[idx]) - half, 0.0)
+        return np.hypot(off[..., 0], off[..., 1]).min(axis=1)
 
 
 def rings_to_segments(geometry: BaseGeometry) -> np.ndarray:
@@ -119,12 +160,21 @@ class World:
 
     def clearance(self, points_xy: np.ndarray) -> np.ndarray:
         """(N,) distance to the nearest wall."""
+        if self.raster is not None:
+            return self._raster_walls.clearance(points_xy)
         return point_segment_distance(points_xy, self.segments_xy)
+
+    @cached_property
+    def _raster_walls(self) -> RasterWalls:
+        return RasterWalls(self.raster)
 
     def is_free(self, points_xy: np.ndarray, clearance_m: float = 0.0) -> np.ndarray:
         """(N,) bool: inside free space and at least clearance_m from every wall."""
         points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
-        inside = shapely.contains_xy(self.free_region, points_xy[:, 0], points_xy[:, 1])
+        if self.raster is not None:
+            inside = self._raster_walls.in_free_cell(points_xy)
+        else:
+            inside = shapely.contains_xy(self.free_region, points_xy[:, 0], points_xy[:, 1])
         if clearance_m > 0.0 and inside.any():
             inside[inside] = self.clearance(points_xy[inside]) >= clearance_m
         return inside

@@ -54,7 +54,18 @@ def test_metrics_keys_and_types(run_dir):
         assert isinstance(metrics[key], kind), key
     assert metrics["terminated"] in ("complete", "max_steps", "stuck")
     assert metrics["steps"] <= 150 and metrics["seed"] == 1
-    assert set(metrics["timing_ms"]) == {"sim", "slam", "gaps", "gnt", "planning"}
+    stages = {"sim", "eval", "slam", "gaps", "gnt", "planning", "record", "step"}
+    assert set(metrics["timing_ms"]) == stages
+    for stats in metrics["timing_ms"].values():
+        assert set(stats) == {"mean", "median", "p95"}
+        assert 0.0 <= stats["median"] <= stats["p95"]
+    step = metrics["timing_ms"]["step"]
+    parts = sum(metrics["timing_ms"][s]["mean"] for s in stages - {"step"})
+    assert step["mean"] == pytest.approx(parts, rel=0.01, abs=0.01)  # stages sum to the step
+    assert metrics["step_time_ms"] == step
+    assert metrics["real_time_factor"] == pytest.approx(
+        metrics["sim_time_s"] / metrics["wall_time_s"], rel=0.02)
+    assert metrics["peak_rss_mib"] > 50.0
     assert metrics["path_length_to_95_m"] is None or metrics["path_length_to_95_m"] > 0
     assert 0.0 < metrics["coverage"] <= 1.0
 
