@@ -137,6 +137,19 @@ class GapConfig(_Section):
     continuity_radius_m: float = Field(0.15, gt=0.0)  # a jump bridged by map points is no gap
 
 
+class ChaseConfig(_Section):
+    """Which open leaf to chase (gnt_slam/explore/chase.py); each rule is an ablation."""
+
+    utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
+    depth_first: bool = True  # finish the leaves descending from the chase in progress first
+    tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
+    tour_candidates: int = Field(8, ge=2)  # leaves in the tour
+    hysteresis: float = Field(0.5, ge=0.0)  # switch chase only for a (1 + this)x better score
+    # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged
+    # wall, clutter, a doubled wall); about the floor area of the robot's own footprint
+    min_hidden_area_m2: float = Field(0.25, ge=0.0)
+
+
 class GntConfig(_Section):
     """Gap Navigation Tree (paper section III) and map-aware primitives."""
 
@@ -149,11 +162,17 @@ class GntConfig(_Section):
     push_factor: float = Field(1.5, gt=1.0)  # each push moves it this much further out
     min_target_distance_m: float = Field(0.5, ge=0.0)  # a gap this close is being crossed
     max_chases_per_place: int = Field(4, ge=1)  # chases started within blacklist_radius_m
+    chase: ChaseConfig = ChaseConfig()
 
 
 class PlanningConfig(_Section):
     grid_resolution_m: float = Field(0.1, gt=0.0)
-    inflation_margin_m: float = Field(0.1, ge=0.0)
+    inflation_margin_m: float = Field(0.1, ge=0.0)  # comfortable clearance beyond the radius
+    # a cell clear of walls by only radius + this [m] is a narrow passage: traversable at
+    # narrow_penalty extra cost (a doorway a little wider than the robot stays passable)
+    narrow_passage_margin_m: float = Field(0.05, ge=0.0)
+    narrow_penalty: float = Field(4.0, ge=0.0)  # extra cost factor in narrow-passage cells
+    contact_penalty: float = Field(10.0, ge=0.0)  # extra cost factor where the bumper hit
     lookahead_m: float = Field(0.5, gt=0.0)
     goal_tolerance_m: float = Field(0.3, gt=0.0)
     viewpoint_offset_m: float = Field(1.0, gt=0.0)
@@ -197,6 +216,9 @@ class ExploreConfig(_Section):
     round_covariance: bool = False  # ablation: Gamma replaced by a fixed round covariance
     look_around: bool = True  # turn once on the spot before choosing the first goal
     coverage_resolution_m: float = Field(0.05, gt=0.0)
+    # the evaluation's coverage raster of the whole true world must fit this [MiB]; a bigger
+    # world is refused with a WorldError before anything is allocated
+    memory_budget_mib: float = Field(4096.0, gt=0.0)
 
 
 class GntSlamConfig(_Section):

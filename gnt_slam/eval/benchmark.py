@@ -8,7 +8,9 @@ and recorded as ``terminated = "error"`` (it is retried by the next invocation).
 
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
-round covariance the paper argues against, in place of Gamma).
+round covariance the paper argues against, in place of Gamma); ``no-utility``,
+``no-depth-first``, ``no-tour`` and ``no-hysteresis`` turn off one rule of the chase policy
+(``gnt.chase``, :mod:`gnt_slam.explore.chase`).
 
 Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
 ``figures/ate_<world>.png`` and ``benchmark.json`` (how many runs were executed, skipped, failed).
@@ -39,7 +41,8 @@ log = logging.getLogger(__name__)
 
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
-ABLATIONS = ("no-map-primitives", "round-covariance")
+ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "no-depth-first", "no-tour",
+             "no-hysteresis")
 ABLATED_STRATEGY = "gnt"
 
 
@@ -160,6 +163,14 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None) -
         config.gnt.map_aware_primitives = False
     elif spec.ablation == "round-covariance":
         config.explore.round_covariance = True
+    elif spec.ablation == "no-utility":
+        config.gnt.chase.utility = False
+    elif spec.ablation == "no-depth-first":
+        config.gnt.chase.depth_first = False
+    elif spec.ablation == "no-tour":
+        config.gnt.chase.tour = False
+    elif spec.ablation == "no-hysteresis":
+        config.gnt.chase.hysteresis = 0.0
     return config
 
 

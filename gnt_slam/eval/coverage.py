@@ -23,6 +23,7 @@ from PIL import Image, ImageDraw
 from scipy import ndimage
 
 from gnt_slam.config import LaserConfig
+from gnt_slam.errors import WorldError
 from gnt_slam.geometry import wrap_angle
 from gnt_slam.sim.raycast import Raycaster, make_raycaster
 from gnt_slam.world.model import World
@@ -38,10 +39,12 @@ class CoverageTracker:
 
     def __init__(
         self, world: World, laser: LaserConfig, resolution_m: float | None = None,
-        raycaster: Raycaster | None = None,
+        raycaster: Raycaster | None = None, memory_budget_mib: float | None = None,
     ):
         if resolution_m is None:
             resolution_m = world.raster.resolution_m if world.raster else DEFAULT_RESOLUTION_M
+        if memory_budget_mib is not None:
+            check_memory_budget(world, resolution_m, memory_budget_mib)
         self.world = world
         self.laser = laser
         self.resolution_m = float(resolution_m)
@@ -120,6 +123,22 @@ class CoverageTracker:
         r_at = np.interp(bearing[visible], self.ray_angles_rad, ranges, period=period)
         visible[visible] = d[visible] <= r_at  # clear line of sight to the centre
         return visible
+
+
+BYTES_PER_CELL = 40  # rasterising a polygon world: cell centres (2 float64), labels, masks
+
+
+def check_memory_budget(world: World, resolution_m: float, budget_mib: float) -> None:
+    """A world whose coverage raster would not fit the budget gets a one-line WorldError
+    naming its size and the limit, before anything is allocated (never the OOM killer)."""
+    width_m, height_m = world.size_m
+    cells = (width_m / resolution_m + 3) * (height_m / resolution_m + 3)
+    need_mib = cells * BYTES_PER_CELL / 2**20
+    if need_mib > budget_mib:
+        raise WorldError(
+            f"world {world.name!r} is {width_m:.0f} x {height_m:.0f} m: its coverage raster at "
+            f"{resolution_m} m needs about {need_mib:,.0f} MiB, over the budget of "
+            f"{budget_mib:,.0f} MiB (explore.memory_budget_mib)", world.path)
 
 
 def reachable_cells(occupied, origin_xy, resolution_m, start) -> np.ndarray:

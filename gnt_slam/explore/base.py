@@ -25,6 +25,7 @@ class DecisionContext:
     path_cost: Callable[[np.ndarray], float]  # xy -> path length [m] (inf if unreachable)
     dist_field: Callable[[], DistanceField]  # Dijkstra field from the robot (lazy, cached)
     is_blacklisted: Callable[[np.ndarray], bool]  # goals the navigator gave up on
+    forgive_blacklist: Callable[[], bool] = lambda: False  # one more chance for each (once)
     gaps: list[TrackedGap] = field(default_factory=list)
     events: list[GapEvent] = field(default_factory=list)
 

@@ -67,7 +67,9 @@ class Mission:
         self.sim = Simulator(world, config.sim, seed=config.seed)
         # a raster world is covered at its own resolution (DESIGN.md), polygons at the config's
         coverage_res_m = None if world.raster is not None else ex.coverage_resolution_m
-        self.coverage = CoverageTracker(world, config.sim.laser, coverage_res_m)
+        self.coverage = CoverageTracker(world, config.sim.laser, coverage_res_m,
+                                        raycaster=self.sim.raycaster,
+                                        memory_budget_mib=ex.memory_budget_mib)
         self.mapper = make_mapper(ex.mapping, config.slam, config.sim.laser.max_range_m)
         robot_radius_m = config.sim.robot.radius_m
         self.grid_builder = GridBuilder(
@@ -83,6 +85,7 @@ class Mission:
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
         self._obs = self.sim.reset()
+        self._last_command = (0.0, 0.0)
         self._step_ms: dict[str, float] = defaultdict(float)
         robot = config.sim.robot
         self._spin_steps = (
@@ -119,6 +122,7 @@ class Mission:
             self._record(k, obs, T_map_robot, decision)
         with self._timed("sim"):
             self._obs = self.sim.step(*command)
+        self._last_command = command
         self._flush_timing()
         self.state.step += 1
         return decision
@@ -137,6 +141,8 @@ class Mission:
             self.mapper.update(obs.scan, obs.T_world_robot if ground_truth else obs.T_odom_robot)
             T_map_robot = self.mapper.T_map_robot
         with self._timed("planning"):
+            if obs.collided:  # the bumper: a reading of the robot's own, not the true world
+                self.grid_builder.add_contact(T_map_robot, forward=self._last_command[0] >= 0.0)
             self.grid = self.grid_builder.update(self.mapper)
         return T_map_robot
 
@@ -161,6 +167,7 @@ class Mission:
                 nav_status=self._nav_status,
                 path_cost=lambda xy: self.nav.path_cost_from(T_map_robot, self.grid)(xy),
                 is_blacklisted=self.nav.is_blacklisted,
+                forgive_blacklist=self.nav.forgive_once,
                 dist_field=lambda: self.nav.distance_field(T_map_robot, self.grid),
                 gaps=gaps,
                 events=events,

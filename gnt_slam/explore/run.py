@@ -63,6 +63,12 @@ def keyframe_ate(mission: Mission) -> tuple[float, float]:
     return ate_rmse(est, true), ate_rmse(odom, true)
 
 
+def finish_overhead(path_length_m: float, to_95_m: float | None) -> float | None:
+    """Whole path / path to 95 % coverage: how long the robot kept driving once the space
+    was seen (None if 95 % was never reached)."""
+    return round(path_length_m / to_95_m, 3) if to_95_m else None
+
+
 def peak_rss_mib() -> float:
     """Peak resident set size of this process [MiB] (Linux reports ru_maxrss in KiB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -73,6 +79,7 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
     ate, ate_odom = keyframe_ate(mission)
     tree = getattr(mission.strategy, "tree", None)
     timing = mission.timing_summary_ms()
+    to_95 = mission.path_length_to(0.95)
     return {
         "world": world.name,
         "strategy": cfg.explore.strategy,
@@ -86,7 +93,7 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "coverage": round(mission.coverage.coverage, 5),
         "coverage_curve": mission.coverage_curve(),
         "path_length_to_90_m": mission.path_length_to(0.90),
-        "path_length_to_95_m": mission.path_length_to(0.95),
+        "path_length_to_95_m": to_95,
         "collisions": mission.sim.collisions,
         "ate_rmse_m": round(ate, 4),
         "ate_rmse_odom_m": round(ate_odom, 4),
@@ -96,6 +103,8 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "gnt_repairs": tree.repairs if tree is not None else 0,
         "frontier_fallback_steps": getattr(mission.strategy, "frontier_fallback_steps", 0),
         "gnt_unresolved_leaves": getattr(mission.strategy, "unresolved_leaves", 0),
+        "leaves_closed_by": dict(getattr(mission.strategy, "leaves_closed_by", {})),
+        "finish_overhead": finish_overhead(mission.sim.path_length_m, to_95),
         "gap_events": {
             k: mission.state.gap_events.get(k, 0) for k in ("appear", "disappear", "split", "merge")
         },

@@ -146,7 +146,8 @@ class GapDetector:
         """Gaps of rho(theta) at this pose, in anticlockwise bearing order from the heading."""
         cfg = self.config
         T_map_robot = np.asarray(T_map_robot, dtype=float)
-        points_xy = point_map.points_xy
+        # only the map within the sensor's reach (a point's disc may reach into range)
+        points_xy = point_map.near(T_map_robot[:2], cfg.r_max_m + cfg.point_radius_m)
         vis = visibility(
             T_map_robot, points_xy, cfg.theta_d_rad, cfg.r_max_m, self.min_range_m,
             cfg.hole_fill_bins, cfg.hole_max_chord_m, cfg.point_radius_m,

@@ -6,7 +6,7 @@ Dijkstra field (not the straight line)."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -30,6 +30,27 @@ class Frontier:
     distance_m: float  # path length to goal_xy
     cost: float
     cells_xy: np.ndarray  # (n_cells, 2) frontier cell centres
+    cells_reach_m: np.ndarray  # (n_cells,) path length to each cell's best neighbour (inf)
+    cells_via_xy: np.ndarray  # (n_cells, 2) that neighbour: where to drive to see the cell
+
+    def retarget(self, excluded: Callable[[np.ndarray], bool], cfg: FrontierConfig):
+        """The same cluster with its goal moved off excluded places (a blacklisted or already
+        reached goal): the nearest reachable cell whose goal is not excluded. None if every
+        reachable cell's goal is excluded. A failure at one end of a long frontier does not
+        discard the rest of it."""
+        if not (excluded(self.goal_xy) or excluded(self.nearest_xy)):
+            return self
+        for k in np.argsort(self.cells_reach_m):
+            if not np.isfinite(self.cells_reach_m[k]):
+                break
+            if excluded(self.cells_via_xy[k]) or excluded(self.cells_xy[k]):
+                continue
+            distance_m = float(self.cells_reach_m[k])
+            return replace(self, nearest_xy=self.cells_xy[k], goal_xy=self.cells_via_xy[k],
+                           distance_m=distance_m,
+                           cost=float(cfg.potential_scale * distance_m
+                                      - cfg.gain_scale * self.size_m))
+        return None
 
 
 def _reach_through_neighbours(grid: OccupancyGrid, field: DistanceField, cells_rc: np.ndarray):
@@ -53,20 +74,24 @@ def frontier_mask(grid: OccupancyGrid) -> np.ndarray:
 def find_frontiers(
     grid: OccupancyGrid, dist_field: DistanceField, frontier_config: FrontierConfig
 ) -> list[Frontier]:
-    """Reachable frontier clusters of at least min_frontier_size_m, cheapest first."""
+    """Reachable frontier clusters of at least min_frontier_size_m, cheapest first.
+
+    Clusters are formed from every frontier cell first; a cluster is reachable when any of its
+    cells has a reachable 8-neighbour, and its size counts all its cells. (Dropping the
+    unreachable cells first would cut a frontier along a wall, whose free neighbours lie in the
+    inflation, into fragments below the minimum size, and end exploration early.)"""
     cand_rc = np.argwhere(frontier_mask(grid))
     if len(cand_rc) == 0:
         return []
     reach_m, via_rc = _reach_through_neighbours(grid, dist_field, cand_rc)
-    reachable = np.isfinite(reach_m)
-    cand_rc, reach_m, via_rc = cand_rc[reachable], reach_m[reachable], via_rc[reachable]
     mask = np.zeros(grid.shape, dtype=bool)
     mask[cand_rc[:, 0], cand_rc[:, 1]] = True
     labels, n_labels = ndimage.label(mask, structure=_EIGHT)
     cell_label = labels[cand_rc[:, 0], cand_rc[:, 1]]
     counts = np.bincount(cell_label, minlength=n_labels + 1)
+    reachable_labels = np.unique(cell_label[np.isfinite(reach_m)])
     res = grid.resolution_m
-    big = np.nonzero(counts * res >= frontier_config.min_frontier_size_m)[0]
+    big = reachable_labels[counts[reachable_labels] * res >= frontier_config.min_frontier_size_m]
     frontiers = [
         _cluster(grid, frontier_config, int(lab), cell_label == lab, cand_rc, reach_m, via_rc)
         for lab in big
@@ -81,8 +106,9 @@ def _cluster(grid, cfg: FrontierConfig, label, member, cand_rc, reach_m, via_rc)
     centroid_xy = cells_xy.mean(axis=0)
     nearest = int(np.argmin(lengths_m))
     pick = nearest
-    if cfg.goal_at_centroid:  # the cluster cell nearest the centroid, reached through its
-        pick = int(np.argmin(np.hypot(*(cells_xy - centroid_xy).T)))  # best neighbour
+    if cfg.goal_at_centroid:  # the reachable cluster cell nearest the centroid, reached
+        d_m = np.hypot(*(cells_xy - centroid_xy).T)  # through its best neighbour
+        pick = int(np.argmin(np.where(np.isfinite(lengths_m), d_m, np.inf)))
     distance_m = float(lengths_m[pick])
     size_m = len(cells_rc) * grid.resolution_m
     cost = cfg.potential_scale * distance_m - cfg.gain_scale * size_m
@@ -96,6 +122,8 @@ def _cluster(grid, cfg: FrontierConfig, label, member, cand_rc, reach_m, via_rc)
         distance_m=distance_m,
         cost=float(cost),
         cells_xy=cells_xy,
+        cells_reach_m=lengths_m,
+        cells_via_xy=grid.cell_to_world(via),
     )
 
 
@@ -104,10 +132,8 @@ def choose_frontier(
     frontier_config: FrontierConfig,
     is_blacklisted: Callable[[np.ndarray], bool],
 ) -> Frontier | None:
-    """The cheapest frontier whose goal (and nearest cell) is not blacklisted; None = done."""
-    usable = [
-        f for f in frontiers if not (is_blacklisted(f.goal_xy) or is_blacklisted(f.nearest_xy))
-    ]
+    """The cheapest frontier, its goal moved off blacklisted places; None = none left."""
+    usable = [r for f in frontiers if (r := f.retarget(is_blacklisted, frontier_config))]
     if not usable:
         return None
     return min(usable, key=lambda f: f.cost)

@@ -45,6 +45,7 @@ class Navigator:
         self.path_xy: np.ndarray | None = None  # simplified path being followed (map frame)
         self.replans = 0
         self._blacklist: list[np.ndarray] = []
+        self._forgiven: list[np.ndarray] = []  # blacklisted once and given a second chance
         self._path_grid: OccupancyGrid | None = None
         self._graph_grid: OccupancyGrid | None = None
         self._graph: GridGraph | None = None
@@ -79,6 +80,22 @@ class Navigator:
             return False
         d = np.hypot(*(np.array(self._blacklist) - np.asarray(xy, dtype=float).reshape(2)).T)
         return bool((d <= self.config.blacklist_radius_m).any())
+
+    def forgive_once(self) -> bool:
+        """Give every blacklisted goal not forgiven before one more chance; True if any was.
+        A goal that fails again near a forgiven place stays blacklisted for good."""
+        if not self._forgiven:
+            fresh = list(self._blacklist)
+        else:
+            forgiven = np.array(self._forgiven)
+            fresh = [xy for xy in self._blacklist if not (
+                np.hypot(*(forgiven - xy).T) <= self.config.blacklist_radius_m).any()]
+        if not fresh:
+            return False
+        self._forgiven.extend(fresh)
+        self._blacklist = [xy for xy in self._blacklist if not any(xy is f for f in fresh)]
+        log.info("gave %d blacklisted goals one more chance", len(fresh))
+        return True
 
     @property
     def blacklisted_xy(self) -> np.ndarray:

@@ -51,11 +51,19 @@ class OccupancyGrid:
         resolution_m: float,
         inflation_m: float,
         version: int = 0,
+        lethal_m: float | None = None,
+        contact: np.ndarray | None = None,
     ):
         self.state = np.asarray(state, dtype=np.int8)
         self.origin_xy = np.asarray(origin_xy, dtype=float).reshape(2)
         self.resolution_m = float(resolution_m)
-        self.inflation_m = float(inflation_m)  # robot radius + margin
+        self.inflation_m = float(inflation_m)  # robot radius + margin: where paths are at ease
+        # cells closer to a wall than this are not traversable at all (costmap_2d's inscribed
+        # radius); between lethal and inflation a cell is a narrow passage: traversable at a
+        # high cost (paths.cost_factor), so a doorway narrower than the comfortable width
+        # stays passable instead of cutting the building in two
+        lethal_m = self.inflation_m if lethal_m is None else float(lethal_m)
+        self.lethal_m = min(lethal_m, self.inflation_m)
         self.version = version
         self.occupied = self.state == OCCUPIED
         self.free = self.state == FREE
@@ -65,7 +73,10 @@ class OccupancyGrid:
             self.clearance_m = ndimage.distance_transform_edt(~self.occupied) * self.resolution_m
         else:
             self.clearance_m = np.full(self.state.shape, np.inf)
-        self.traversable = self.free & (self.clearance_m > self.inflation_m)
+        self.traversable = self.free & (self.clearance_m > self.lethal_m)
+        self.narrow = self.traversable & (self.clearance_m <= self.inflation_m)
+        # bumper contacts (GridBuilder.add_contact): traversable, at a high planning cost
+        self.contact = np.zeros(self.state.shape, bool) if contact is None else contact
 
     @classmethod
     def from_keyframes(
@@ -84,7 +95,8 @@ class OccupancyGrid:
         accumulate_counts(hits, passes, origin_xy, res, keyframes, max_range_m,
                           planning_config.ray_step_cells)
         state = state_from_counts(hits, passes, planning_config)
-        return cls(state, origin_xy, res, robot_radius_m + planning_config.inflation_margin_m)
+        return cls(state, origin_xy, res, robot_radius_m + planning_config.inflation_margin_m,
+                   lethal_m=robot_radius_m + planning_config.narrow_passage_margin_m)
 
     # --- geometry --------------------------------------------------------------------------
 
@@ -155,6 +167,8 @@ class GridBuilder:
         self.config = planning_config
         self.max_range_m = max_range_m
         self.inflation_m = robot_radius_m + planning_config.inflation_margin_m
+        self.lethal_m = robot_radius_m + planning_config.narrow_passage_margin_m
+        self.robot_radius_m = robot_radius_m
         self.n_integrated = 0
         self.full_rebuilds = 0
         self._map_rebuilds = -1
@@ -163,6 +177,8 @@ class GridBuilder:
         self._passes = np.zeros((0, 0), dtype=np.int32)
         self._origin_xy = np.zeros(2)
         self._grid: OccupancyGrid | None = None
+        self.contacts_xy: list[np.ndarray] = []  # bumper layer: where the robot touched a wall
+        self._contacts_changed = False
 
     @property
     def grid(self) -> OccupancyGrid | None:
@@ -177,15 +193,41 @@ class GridBuilder:
             self._map_rebuilds = rebuilds
             self.full_rebuilds += 1
         new = keyframes[self.n_integrated:]
-        if self._grid is not None and not new:
+        if self._grid is not None and not new and not self._contacts_changed:
             return self._grid
         if new:
             self._integrate(new)
         self._version += 1
         state = state_from_counts(self._hits, self._passes, self.config)
         self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
-                                   self.inflation_m, version=self._version)
+                                   self.inflation_m, version=self._version,
+                                   lethal_m=self.lethal_m, contact=self._contact_mask(state.shape))
         return self._grid
+
+    def add_contact(self, T_map_robot: np.ndarray, forward: bool) -> None:
+        """The bumper: the robot was blocked while driving (forward or backward). The place it
+        touched, which the laser map missed or drew a few centimetres too far, one robot
+        radius ahead in a +-45 degree arc, becomes a contact cell in every later grid: costly
+        to plan through (a bumper layer, as a costmap has), but not a wall, so a doorway the
+        robot grazed on its way in does not shut it in."""
+        heading = T_map_robot[2] + (0.0 if forward else np.pi)
+        arc = heading + np.radians(np.linspace(-45.0, 45.0, 7))
+        reach_m = self.robot_radius_m + 0.5 * self.config.grid_resolution_m
+        pts = T_map_robot[:2] + reach_m * np.column_stack([np.cos(arc), np.sin(arc)])
+        self.contacts_xy.extend(pts)
+        self._contacts_changed = True
+
+    def _contact_mask(self, shape: tuple[int, int]) -> np.ndarray | None:
+        self._contacts_changed = False
+        if not self.contacts_xy:
+            return None
+        res = self.config.grid_resolution_m
+        ij = np.floor((np.array(self.contacts_xy) - self._origin_xy) / res).astype(int)
+        h, w = shape
+        ok = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
+        mask = np.zeros(shape, dtype=bool)
+        mask[ij[ok, 1], ij[ok, 0]] = True
+        return ndimage.binary_dilation(mask, structure=_EIGHT)
 
     def _reset(self) -> None:
         self.n_integrated = 0

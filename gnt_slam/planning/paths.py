@@ -24,12 +24,18 @@ _NEIGHBOURS_RC = np.array([[-1, -1], [-1, 0], [-1, 1], [0, -1], [0, 1], [1, -1],
 
 def cost_factor(grid: OccupancyGrid, config: PlanningConfig) -> np.ndarray:
     """Per-cell multiplier >= 1: 1 + wall_penalty at the inflation boundary, fading linearly
-    to 1 at wall_penalty_distance_m beyond it, so paths keep a little away from walls."""
-    if config.wall_penalty_distance_m <= 0.0:
-        return np.ones(grid.shape)
-    excess_m = grid.clearance_m - grid.inflation_m
-    closeness = np.clip(1.0 - excess_m / config.wall_penalty_distance_m, 0.0, 1.0)
-    return 1.0 + config.wall_penalty * closeness
+    to 1 at wall_penalty_distance_m beyond it, so paths keep a little away from walls; narrow
+    passage cells (inside the inflation but clear of the lethal radius) add narrow_penalty, so
+    a path squeezes through a tight doorway only when there is no comfortable way round
+    (costmap_2d's inflation cost decaying outward from the inscribed radius, Marder-Eppstein
+    et al., "The Office Marathon", ICRA 2010); cells where the bumper touched something add
+    contact_penalty."""
+    factor = np.ones(grid.shape)
+    if config.wall_penalty_distance_m > 0.0:
+        excess_m = grid.clearance_m - grid.inflation_m
+        closeness = np.clip(1.0 - excess_m / config.wall_penalty_distance_m, 0.0, 1.0)
+        factor += config.wall_penalty * closeness
+    return factor + config.narrow_penalty * grid.narrow + config.contact_penalty * grid.contact
 
 
 class GridGraph:
@@ -129,7 +135,9 @@ class DistanceField:
         return out
 
     def snap_goal(self, goal_xy: np.ndarray, radius_m: float) -> np.ndarray | None:
-        """The reachable cell [row, col] nearest goal_xy within radius_m (None if none)."""
+        """The reachable cell [row, col] nearest goal_xy within radius_m (None if none); a
+        comfortable cell is preferred to a narrow-passage one (a goal hugging a wall is where
+        a robot dithers), unless only narrow cells are within half the radius."""
         grid = self.grid
         n = int(np.ceil(radius_m / grid.resolution_m))
         centre = grid.world_to_cell(goal_xy)[0]
@@ -142,7 +150,9 @@ class DistanceField:
         ok = np.isfinite(self.cost[cells[:, 0], cells[:, 1]]) & (gap_m <= radius_m + 1e-9)
         if not ok.any():
             return None
-        return cells[ok][np.argmin(gap_m[ok])]
+        comfortable = ok & ~grid.narrow[cells[:, 0], cells[:, 1]] & (gap_m <= 0.5 * radius_m)
+        pick = comfortable if comfortable.any() else ok
+        return cells[pick][np.argmin(gap_m[pick])]
 
     def length_to_cell(self, cell_rc: np.ndarray) -> float:
         """Path length [m] to one cell: from the full field if computed, else by walking the

@@ -71,10 +71,9 @@ class GridRaycaster:
         u0 = (o - self.origin_xy) / self.resolution_m + 1.0
         du = d / self.resolution_m
         Wp = self._shape_padded[1]
-        active = np.arange(angles.size)
         if self._occupied_flat[self._flat_at(o[None])[0]]:
-            active = active[:0]  # origin in a wall (or outside the raster): every range is 0
-            hit_cell[:] = self._flat_at(o[None])[0]
+            return np.zeros(angles.size)  # origin in a wall (or outside the raster)
+        active = np.arange(angles.size)
         for _ in range(TRACE_ITERATIONS):
             if active.size == 0:
                 break

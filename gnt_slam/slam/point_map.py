@@ -44,6 +44,15 @@ class PointMap:
         k, idx, _ = self.kdtree.search_hybrid_vector_3d(query, radius_m, n)
         return self.points_xy[np.asarray(idx[:k], dtype=int)]
 
+    def near(self, center_xy: np.ndarray, radius_m: float) -> np.ndarray:
+        """Map points within ``radius_m`` of ``center_xy`` by a kd-tree radius search: the cost
+        follows the points near the robot, not the size of the building's map."""
+        if len(self.points_xy) == 0:
+            return np.zeros((0, 2))
+        query = np.array([center_xy[0], center_xy[1], 0.0])
+        k, idx, _ = self.kdtree.search_radius_vector_3d(query, radius_m)
+        return self.points_xy[np.sort(np.asarray(idx[:k], dtype=int))]
+
     def within(self, center_xy: np.ndarray, radius_m: float) -> np.ndarray:
         """Map points within ``radius_m`` of ``center_xy`` (vectorised, no kd-tree needed)."""
         d2 = np.sum((self.points_xy - center_xy[:2]) ** 2, axis=1)

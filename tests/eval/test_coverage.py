@@ -53,3 +53,29 @@ def test_raster_world_uses_its_own_resolution():
     cov = CoverageTracker(world, LaserConfig())
     assert cov.resolution_m == world.raster.resolution_m
     assert 0.0 < cov.update(world.start) < 1.0
+
+
+def test_a_world_too_big_for_the_memory_budget_is_refused_before_allocating():
+    from gnt_slam.errors import WorldError
+
+    huge = {"boundary": [[0, 0], [2000, 0], [2000, 2000], [0, 2000], [0, 0]],
+            "start": [1.0, 1.0, 0.0]}
+    world = world_from_dict(huge)
+    with pytest.raises(WorldError, match=r"2000 x 2000 m.*budget of 4,096 MiB"):
+        CoverageTracker(world, LaserConfig(), memory_budget_mib=4096)
+
+
+def test_raster_coverage_matches_the_polygon_of_the_same_cells():
+    """The same free cells as a raster world (grid raycaster) and as polygons (segment
+    raycaster): the coverage after a short trajectory agrees within half a percent."""
+    from gnt_slam.sim.raycast import SegmentRaycaster
+
+    world = load_world("apartment")
+    poses = [world.start + [0.3 * k, 0.0, 0.4 * k] for k in range(8)]
+    poses = [T for T in poses if world.is_free(T[None, :2], 0.2)[0]]
+    grid = CoverageTracker(world, LaserConfig())
+    segments = CoverageTracker(world, LaserConfig(), raycaster=SegmentRaycaster(world.segments_xy))
+    for T in poses:
+        a, b = grid.update(T), segments.update(T)
+    assert len(poses) >= 3 and a > 0.05
+    assert a == pytest.approx(b, abs=0.005)

@@ -53,5 +53,5 @@ def test_classic_tree_in_the_loop_world_under_a_step_cap():
     # the classic tree does not finish the ring (recorded, not a goal) ...
     assert terminated != "complete" and mission.coverage.coverage < 0.95
     # ... and knows it: what it could not explore is still in the tree, orphaned or skipped
-    assert tree.non_primitive_leaves() or tree.orphans or mission.strategy.skip
+    assert tree.non_primitive_leaves() or tree.orphans or mission.strategy.places.failed_xy
     assert not any(e["kind"] == "relabel" for e in tree.event_log)  # no map-aware relabels

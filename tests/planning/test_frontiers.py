@@ -62,7 +62,14 @@ def test_blacklist_and_gain_scale(planning_config):
     frontiers = find_frontiers(grid, field, cfg)
     b = choose_frontier(frontiers, cfg, _never)
     a = next(f for f in frontiers if f is not b)
-    assert choose_frontier(frontiers, cfg, lambda xy: np.hypot(*(xy - b.goal_xy)) < 0.5) is a
+    # a failure at b's goal moves b's goal along its cells, at least 0.5 m away ...
+    near_goal = lambda xy: np.hypot(*(xy - b.goal_xy)) < 0.5  # noqa: E731
+    moved = choose_frontier(frontiers, cfg, near_goal)
+    assert moved.label == b.label and np.hypot(*(moved.goal_xy - b.goal_xy)) >= 0.5
+    assert moved.distance_m >= b.distance_m
+    # ... and when every cell of b is excluded, a is chosen
+    near_b = lambda xy: np.hypot(*(b.cells_xy - xy).T).min() < 0.6  # noqa: E731
+    assert choose_frontier(frontiers, cfg, near_b).label == a.label
     assert choose_frontier(frontiers, cfg, lambda xy: True) is None
     greedy = FrontierConfig(potential_scale=1.0, gain_scale=20.0)
     big_first = choose_frontier(find_frontiers(grid, field, greedy), greedy, _never)

@@ -47,14 +47,21 @@ def test_max_range_beams_clear_and_nan_beams_do_not(scene, planning_config):
 def test_inflation_uses_robot_radius_plus_margin(scene, planning_config):
     grid, _ = _room_grid(scene, planning_config, n_beams=720)
     inflation_m = 0.2 + planning_config.inflation_margin_m
+    lethal_m = 0.2 + planning_config.narrow_passage_margin_m
     assert np.isclose(grid.inflation_m, inflation_m)
-    assert (grid.clearance_m[grid.traversable] > inflation_m).all()
+    assert np.isclose(grid.lethal_m, lethal_m)
+    assert (grid.clearance_m[grid.traversable] > lethal_m).all()
+    assert (grid.clearance_m[grid.traversable & ~grid.narrow] > inflation_m).all()
     ys = np.full(9, 5.05)
-    near_xy = np.column_stack([np.linspace(0.2, 0.3, 9), ys])  # < 0.3 from the x = 0.05 wall
+    lethal_xy = np.column_stack([np.linspace(0.1, 0.2, 9), ys])  # < 0.25 from the x=0.05 wall
+    narrow_xy = np.column_stack([np.full(2, 0.35), ys[:2]])  # cell centre 0.3 from the wall
     far_xy = np.column_stack([np.linspace(0.5, 1.0, 9), ys])
-    assert not grid.traversable_mask(near_xy).any()
-    assert grid.traversable_mask(far_xy).all()
-    assert grid.free_mask(near_xy).all()
+    assert not grid.traversable_mask(lethal_xy).any()
+    assert grid.traversable_mask(narrow_xy).all()
+    assert grid.narrow[tuple(grid.world_to_cell(narrow_xy).T)].all()
+    assert grid.traversable_mask(far_xy).all() and not grid.narrow[
+        tuple(grid.world_to_cell(far_xy).T)].any()
+    assert grid.free_mask(lethal_xy).all()
 
 
 def test_cell_conversions_round_trip(scene, planning_config):

@@ -1,0 +1,114 @@
+"""Which open leaf of the Gap Navigation Tree to chase next: the chase policy.
+
+The paper chases "a" non-primitive leaf until it disappears. Which one matters for the path a
+robot drives; the policy here is four named rules, each one switchable (an ablation):
+
+1. **utility** -- a leaf's value is the unseen area its gap hides over the path cost to its
+   viewpoint, ``U = A / (L + L0)`` (next-best-view gain over cost, Gonzalez-Banos & Latombe,
+   IJRR 2002), ``L0`` the viewpoint offset so a leaf at the robot's feet is not infinitely
+   good. Off: the cheapest leaf by path (nearest-first).
+2. **depth-first** -- the tree is a depth-first structure: the leaves that descend from the
+   chase in progress (its gap split, or gaps merged into it) are finished before the robot
+   crosses the building for another branch.
+3. **tour** -- the order of the open leaves is planned as a short open tour from the robot
+   (greedy nearest neighbour, then 2-opt; the robot-to-leaf legs are planner path costs, the
+   leaf-to-leaf legs straight lines stretched by the legs' median detour), and the first leaf
+   of the tour is chased (Kulich et al., "On distance utility in the exploration task",
+   ICRA 2011: a TSP order beats greedy goal choice). The tour runs over the ``tour_candidates``
+   best leaves.
+4. **hysteresis** -- a chase in progress is kept unless another leaf scores more than
+   ``1 + hysteresis`` times as well, so two similar leaves do not trade places every step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gnt_slam.config import ChaseConfig
+
+
+@dataclass(frozen=True)
+class Candidate:
+    gap_id: int
+    goal_xy: np.ndarray  # the viewpoint past the tangent point (map frame)
+    cost_m: float  # planner path length to the viewpoint
+    unseen_m2: float  # unknown area the gap hides
+    in_branch: bool = False  # descends from the chase in progress
+
+
+class ChasePolicy:
+    def __init__(self, config: ChaseConfig, offset_m: float):
+        self.config = config
+        self.offset_m = offset_m  # L0 of the utility
+
+    def score(self, c: Candidate) -> float:
+        gain = c.unseen_m2 if self.config.utility else 1.0
+        return gain / (c.cost_m + self.offset_m)
+
+    def choose(
+        self, candidates: list[Candidate], current_id: int | None, robot_xy: np.ndarray
+    ) -> Candidate | None:
+        """The leaf to chase now (None when no candidate is reachable)."""
+        pool = [c for c in candidates if np.isfinite(c.cost_m)]
+        if not pool:
+            return None
+        if self.config.depth_first and any(c.in_branch for c in pool):
+            pool = [c for c in pool if c.in_branch]
+        ranked = sorted(pool, key=self.score, reverse=True)
+        best = ranked[0]
+        if self.config.tour and len(ranked) >= 3:
+            best = ranked[tour_order(ranked[: self.config.tour_candidates], robot_xy)[0]]
+        current = next((c for c in pool if c.gap_id == current_id), None)
+        keep = current is not None and best.gap_id != current_id and (
+            self.score(best) <= (1.0 + self.config.hysteresis) * self.score(current))
+        if keep:
+            return current
+        return best
+
+
+def tour_order(candidates: list[Candidate], robot_xy: np.ndarray) -> list[int]:
+    """Indices of ``candidates`` in the order of a short open tour from the robot."""
+    goals = np.array([c.goal_xy for c in candidates], dtype=float)
+    legs_m = np.array([c.cost_m for c in candidates], dtype=float)
+    straight_m = np.maximum(np.hypot(*(goals - np.asarray(robot_xy)[:2]).T), 1e-6)
+    detour = max(1.0, float(np.median(legs_m / straight_m)))
+    between_m = detour * np.hypot(*(goals[:, None, :] - goals[None, :, :]).transpose(2, 0, 1))
+    n = len(candidates)
+    # node 0 is the robot; D[0, i + 1] = planner leg, D[i + 1, j + 1] = stretched straight line
+    D = np.zeros((n + 1, n + 1))
+    D[0, 1:] = D[1:, 0] = legs_m
+    D[1:, 1:] = between_m
+    order = _greedy(D)
+    order = _two_opt(D, order)
+    return [k - 1 for k in order]
+
+
+def _greedy(D: np.ndarray) -> list[int]:
+    todo, order, at = set(range(1, len(D))), [], 0
+    while todo:
+        at = min(todo, key=lambda k: D[at, k])
+        order.append(at)
+        todo.remove(at)
+    return order
+
+
+def _path_m(D: np.ndarray, order: list[int]) -> float:
+    route = [0, *order]
+    return float(sum(D[a, b] for a, b in zip(route[:-1], route[1:], strict=True)))
+
+
+def _two_opt(D: np.ndarray, order: list[int]) -> list[int]:
+    """Reverse segments of the open path while that shortens it (Croes 1958)."""
+    best, best_m = list(order), _path_m(D, order)
+    improved = True
+    while improved:
+        improved = False
+        for i in range(len(best) - 1):
+            for j in range(i + 1, len(best)):
+                trial = best[:i] + best[i : j + 1][::-1] + best[j + 1 :]
+                trial_m = _path_m(D, trial)
+                if trial_m < best_m - 1e-9:
+                    best, best_m, improved = trial, trial_m, True
+    return best

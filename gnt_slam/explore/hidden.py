@@ -1,0 +1,105 @@
+"""What a gap hides, judged from the robot's own occupancy grid (never the true world).
+
+The hidden region of a gap is the wedge with its apex at the tangent point, from the line of
+sight carried on past it to that line turned by ``span_rad`` towards the occluded side (as
+:func:`gnt_slam.gnt.wedge.occluded_wedge_points`). It is swept by rays from the tangent point
+that run ``r_max`` (what the robot would see from there) and stop at their first wall cell, so
+space behind other walls, never observable through this gap, does not count. Two numbers come
+out of one sweep:
+
+- ``seen_fraction``: the share of the swept samples the map has observed (map-aware
+  primitives: at ``seen_fraction_primitive`` the leaf is primitive);
+- ``unseen_m2``: the unknown area the sweep covers, each sample weighted by the area of its
+  polar cell ``r dtheta dr`` -- the expected gain of chasing the gap (next-best-view utility,
+  Gonzalez-Banos & Latombe, IJRR 2002) and the test of a faux gap: a jagged wall, clutter or a
+  doubled wall hides almost nothing, whatever its depth jump looks like.
+
+Sampling at half the grid resolution never skips a wall cell.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gnt_slam.gaps.types import Side, TrackedGap
+
+N_RAYS = 24
+SPAN_RAD = math.pi / 2
+
+
+@dataclass(frozen=True)
+class HiddenRegion:
+    seen_fraction: float  # observed share of the swept region (1 when nothing is hidden)
+    unseen_m2: float  # unknown area in the swept region [m^2]
+
+
+NOTHING_HIDDEN = HiddenRegion(1.0, 0.0)
+
+
+def hidden_region(
+    grid,
+    tangent_xy: np.ndarray,
+    robot_xy: np.ndarray,
+    side: Side,
+    r_max_m: float,
+    span_rad: float = SPAN_RAD,
+    n_rays: int = N_RAYS,
+) -> HiddenRegion:
+    """The region a gap seen from ``robot_xy`` hides (module docstring)."""
+    sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
+    if float(np.hypot(*sight)) < 1e-6:
+        return NOTHING_HIDDEN
+    turn = 1.0 if side == Side.L else -1.0
+    angles = math.atan2(sight[1], sight[0]) + turn * span_rad * np.linspace(0.0, 1.0, n_rays)
+    step_m = 0.5 * grid.resolution_m
+    radii = np.arange(2.0 * grid.resolution_m, r_max_m, step_m)
+    dirs = np.column_stack([np.cos(angles), np.sin(angles)])
+    points = np.asarray(tangent_xy, float) + radii[None, :, None] * dirs[:, None, :]
+    cells = grid.world_to_cell(points.reshape(-1, 2))
+    inside = grid.in_bounds(cells)
+    state = np.full(len(cells), -1, dtype=np.int8)  # outside the grid: unknown
+    state[inside] = grid.state[cells[inside, 0], cells[inside, 1]]
+    state = state.reshape(points.shape[:2])
+    known = state != -1
+    wall = state == 100
+    region = np.cumsum(wall, axis=1) == 0  # each ray up to its first wall sample
+    if not region.any():
+        return NOTHING_HIDDEN
+    d_theta = span_rad / max(n_rays - 1, 1)
+    area_m2 = radii[None, :] * d_theta * step_m * np.ones_like(state, dtype=float)
+    unseen_m2 = float(area_m2[region & ~known].sum())
+    return HiddenRegion(float(known[region].mean()), unseen_m2)
+
+
+class HiddenRegionJudge:
+    """Hidden regions of the tracked gaps against one grid snapshot, cached per gap: a leaf
+    the robot no longer sees is judged from its last sighting, and the answer only changes
+    when the grid does, so the tree's per-step relabelling does not re-sweep every leaf."""
+
+    def __init__(self, r_max_m: float, min_hidden_area_m2: float):
+        self.r_max_m = r_max_m
+        self.min_hidden_area_m2 = min_hidden_area_m2
+        self._grid = None
+        self._cache: dict[tuple, HiddenRegion] = {}
+
+    def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
+        if grid is not self._grid:
+            self._grid, self._cache = grid, {}
+        # a few centimetres of filter motion or robot travel do not change what a gap hides:
+        # the key is quantised (half a grid cell for the gap, a quarter metre for the robot)
+        q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
+        key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
+        if key not in self._cache:
+            self._cache[key] = hidden_region(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m)
+        return self._cache[key]
+
+    def seen_fraction(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> float:
+        """The tree's primitive test: the map has seen the region, or it hides less unseen
+        area than ``min_hidden_area_m2`` (a faux gap: nothing worth a chase is behind it)."""
+        region = self.region(grid, gap, from_xy)
+        if region.unseen_m2 < self.min_hidden_area_m2:
+            return 1.0
+        return region.seen_fraction
