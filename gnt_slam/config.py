@@ -197,6 +197,8 @@ class PlanningConfig(_Section):
     min_speed_mps: float = Field(0.05, ge=0.0)
     off_path_m: float = Field(0.5, gt=0.0)  # replan when farther than this from the path
     progress_epsilon_m: float = Field(0.1, gt=0.0)  # less than this is "no progress"
+    backup_time_s: float = Field(1.0, ge=0.0)  # after a bumper contact, reverse this long ...
+    backup_speed_mps: float = Field(0.1, ge=0.0)  # ... at this speed
 
 
 class FrontierConfig(_Section):

@@ -92,8 +92,11 @@ class GntStrategy:
         self.judge = HiddenRegionJudge(gap_config.r_max_m, gnt_config.chase.min_hidden_area_m2)
         self.policy = ChasePolicy(gnt_config.chase, planning.viewpoint_offset_m)
         self.places = PlaceMemory(planning.blacklist_radius_m, gnt_config.max_chases_per_place)
-        self.search = (FrontierSearch(frontier_config, planning.blacklist_radius_m)
-                       if frontier_config is not None else None)  # None: the pure tree
+        # the fallback's frontiers must hide space as the tree's leaves must (a faux frontier:
+        # the inside of a wall) -- None: the pure tree
+        self.search = (FrontierSearch(frontier_config, planning.blacklist_radius_m,
+                                      gnt_config.chase.min_hidden_area_m2)
+                       if frontier_config is not None else None)
         self.chase = Chase()
         self._planning = planning
         self._timeout_steps = chase_timeout_steps
@@ -116,6 +119,7 @@ class GntStrategy:
 
     def _update_tree(self, ctx: DecisionContext) -> None:
         robot_xy = ctx.T_map_robot[:2]
+        self.judge.start_step(ctx.grid, robot_xy)
         pending = set(self.tree.non_primitive_leaves())
         n_log = len(self.tree.event_log)
 

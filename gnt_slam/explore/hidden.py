@@ -75,26 +75,41 @@ def hidden_region(
 
 
 class HiddenRegionJudge:
-    """Hidden regions of the tracked gaps against one grid snapshot, cached per gap: a leaf
-    the robot no longer sees is judged from its last sighting, and the answer only changes
-    when the grid does, so the tree's per-step relabelling does not re-sweep every leaf."""
+    """Hidden regions of the tracked gaps, cached per gap: a leaf the robot no longer sees is
+    judged from its last sighting, and its answer can only change where the grid changed.
+    Between full rebuilds (loop closures) the grid changes only within sensor reach of the
+    robot's new keyframes, so a cached answer for a gap farther than two sensor ranges from the
+    robot stays valid: the per-step cost follows the gaps near the robot, not every leaf of
+    the tree."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float):
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
-        self._grid = None
-        self._cache: dict[tuple, HiddenRegion] = {}
+        self._epoch = None
+        self._cache: dict[tuple, tuple[int, HiddenRegion]] = {}
+        self._robot_xy = np.zeros(2)
+
+    def start_step(self, grid, robot_xy: np.ndarray) -> None:
+        """Call once a step with the current grid and robot position."""
+        epoch = getattr(grid, "epoch", None)
+        if epoch != self._epoch:
+            self._epoch, self._cache = epoch, {}
+        self._robot_xy = np.asarray(robot_xy, dtype=float)[:2]
 
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
-        if grid is not self._grid:
-            self._grid, self._cache = grid, {}
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
         # the key is quantised (half a grid cell for the gap, a quarter metre for the robot)
         q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
         key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
-        if key not in self._cache:
-            self._cache[key] = hidden_region(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m)
-        return self._cache[key]
+        hit = self._cache.get(key)
+        if hit is not None:
+            version, region = hit
+            far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
+            if version == grid.version or far:
+                return region
+        region = hidden_region(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m)
+        self._cache[key] = (grid.version, region)
+        return region
 
     def seen_fraction(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> float:
         """The tree's primitive test: the map has seen the region, or it hides less unseen

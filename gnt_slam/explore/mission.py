@@ -143,6 +143,8 @@ class Mission:
         with self._timed("planning"):
             if obs.collided:  # the bumper: a reading of the robot's own, not the true world
                 self.grid_builder.add_contact(T_map_robot, forward=self._last_command[0] >= 0.0)
+                if self._last_command[0] >= 0.0:  # blocked going forward: back away
+                    self.nav.bumped()
             self.grid = self.grid_builder.update(self.mapper)
         return T_map_robot
 

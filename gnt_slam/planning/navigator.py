@@ -52,6 +52,8 @@ class Navigator:
         self._field: DistanceField | None = None
         self._best_remaining_m = np.inf
         self._since_progress_s = 0.0
+        self._backup_s = 0.0  # recovery: time left to back away from a bumper contact
+        self.bumps = 0
 
     # --- goals and blacklist -----------------------------------------------------------------
 
@@ -136,11 +138,24 @@ class Navigator:
 
     # --- control step ------------------------------------------------------------------------
 
+    def bumped(self) -> None:
+        """The bumper fired: back away for ``backup_time_s`` before following the path again
+        (the back-up recovery of ROS navigation), and replan on the grid that now holds the
+        contact. Repeated bumps count as no progress, so a goal behind a passage the robot
+        cannot get through is given up as stuck."""
+        self.bumps += 1
+        self._backup_s = self.config.backup_time_s
+        self.path_xy = None
+
     def step(self, T_map_robot: np.ndarray, grid: OccupancyGrid, dt_s: float) -> NavCommand:
         """One control step: replan if needed, check progress, pure pursuit."""
         T_map_robot = np.asarray(T_map_robot, dtype=float)
         if self.goal_xy is None:
             return NavCommand(0.0, 0.0, NavStatus.IDLE)
+        if self._backup_s > 0.0:
+            self._backup_s -= dt_s
+            self._since_progress_s += dt_s
+            return NavCommand(-self.config.backup_speed_mps, 0.0, NavStatus.MOVING)
         if self.is_blacklisted(self.goal_xy):
             self.cancel()
             return NavCommand(0.0, 0.0, NavStatus.UNREACHABLE)

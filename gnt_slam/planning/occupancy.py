@@ -65,6 +65,7 @@ class OccupancyGrid:
         lethal_m = self.inflation_m if lethal_m is None else float(lethal_m)
         self.lethal_m = min(lethal_m, self.inflation_m)
         self.version = version
+        self.epoch = 0  # GridBuilder's count of full rebuilds (loop closures moved the poses)
         self.occupied = self.state == OCCUPIED
         self.free = self.state == FREE
         self.known = self.state != UNKNOWN
@@ -202,6 +203,7 @@ class GridBuilder:
         self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
                                    self.inflation_m, version=self._version,
                                    lethal_m=self.lethal_m, contact=self._contact_mask(state.shape))
+        self._grid.epoch = self.full_rebuilds  # changes when every keyframe was re-integrated
         return self._grid
 
     def add_contact(self, T_map_robot: np.ndarray, forward: bool) -> None:

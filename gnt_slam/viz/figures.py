@@ -110,12 +110,14 @@ def story_figure(mission) -> Figure:
     """figures/final.png: like the paper's Fig. 5, maps with tracked gaps (top row) and the
     tree (bottom row) at moments through the run, the last one the end of the run."""
     snaps = story_snapshots(mission.recorder.snapshots)
+    has_tree = getattr(mission.strategy, "tree", None) is not None
+    rows = 2 if has_tree else 1  # frontier exploration has no tree to draw
     fig, axes = plt.subplots(
-        2, len(snaps), figsize=(4.6 * len(snaps), 8.5), squeeze=False,
-        gridspec_kw={"height_ratios": [1.5, 1.0]},
+        rows, len(snaps), figsize=(4.6 * len(snaps), 8.5 if has_tree else 5.5), squeeze=False,
+        gridspec_kw={"height_ratios": [1.5, 1.0] if has_tree else [1.0]},
     )
     for k, snap in enumerate(snaps):
-        _draw_snapshot_panel(axes[0, k], axes[1, k], mission, snap)
+        _draw_snapshot_panel(axes[0, k], axes[1, k] if has_tree else None, mission, snap)
     ex, m = mission.config.explore, mission.state
     fig.suptitle(
         f"{mission.world.name} / {ex.strategy} / {ex.mapping}, seed {mission.config.seed}: "
