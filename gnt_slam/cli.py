@@ -80,6 +80,12 @@ def benchmark(
     config: Annotated[Path | None, typer.Option(help="YAML config for every run.")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: cores).")] = None,
     max_steps: Annotated[int | None, typer.Option(help="Step cap per run.")] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="Dask scheduler (tcp://HOST:PORT): run there, not locally.")
+    ] = None,
+    connect_timeout: Annotated[
+        float | None, typer.Option(help="Seconds to reach the scheduler and a worker [10].")
+    ] = None,
 ) -> None:
     """Run every world x strategy x mapping x seed combination; write CSV, summary, figures."""
     from gnt_slam.eval.benchmark import run_benchmark
@@ -87,7 +93,8 @@ def benchmark(
     summary_path = run_benchmark(
         worlds=worlds, strategies=strategies, mappings=mappings, seeds=seeds,
         ablations=ablations, config_path=config, out_dir=out, workers=workers,
-        max_steps=max_steps, progress=True,
+        max_steps=max_steps, progress=True, scheduler=scheduler,
+        connect_timeout_s=connect_timeout,
     )
     typer.echo(f"summary: {summary_path}")
 

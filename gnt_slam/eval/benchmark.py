@@ -4,7 +4,11 @@ Each combination is one ordinary run folder ``<out>/runs/<world>/<label>/<mappin
 written by :func:`gnt_slam.explore.run.run_explore` (atomically, so a folder that has
 ``metrics.json`` is finished). Re-invoking the same command skips finished runs and re-reads
 their metrics, so an interrupted benchmark resumes where it stopped. A run that raises is logged
-and recorded as ``terminated = "error"`` (it is retried by the next invocation).
+and recorded as ``terminated = "failed"`` with its error (it is retried by the next invocation).
+
+The runs go to a local process pool (``--workers``, one core each), or with
+``--scheduler tcp://HOST:PORT`` to a dask.distributed cluster (:mod:`gnt_slam.eval.dask_runner`);
+both give the same run folders and results, bit for bit apart from wall-clock fields.
 
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
@@ -21,6 +25,7 @@ import logging
 import multiprocessing
 import os
 import traceback
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -202,8 +207,10 @@ def _pool_context():
 
 
 def execute_runs(jobs: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, workers: int,
-                 progress: bool) -> list[RunOutcome]:
-    """Finished runs are re-read; the others run in a process pool. Outcomes in job order."""
+                 progress: bool, scheduler: str | None = None,
+                 connect_timeout_s: float | None = None) -> list[RunOutcome]:
+    """Finished runs are re-read; the others run in a local process pool, or as Dask tasks on
+    the cluster of ``scheduler``. The progress bar moves as runs finish. Outcomes in job order."""
     outcomes: dict[RunSpec, RunOutcome] = {}
     pending = []
     for spec, config in jobs:
@@ -216,27 +223,42 @@ def execute_runs(jobs: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, worke
     with tqdm(total=len(jobs), initial=len(outcomes), disable=not progress, unit="run",
               desc="benchmark") as bar:
         if pending:
-            context = _pool_context()
-            with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context,
-                                     initializer=init_worker,
-                                     initargs=(context.Value("i", 0),)) as pool:
-                futures = {pool.submit(execute_run, spec, config, spec.folder(out_dir)): spec
-                           for spec, config in pending}
-                for future in as_completed(futures):
-                    outcomes[futures[future]] = _collect(futures[future], future, out_dir)
-                    bar.update(1)
+            if scheduler is None:
+                finished = run_in_pool(pending, out_dir, workers)
+            else:
+                from gnt_slam.eval.dask_runner import CONNECT_TIMEOUT_S, run_on_cluster
+
+                finished = run_on_cluster(pending, out_dir, scheduler,
+                                          connect_timeout_s or CONNECT_TIMEOUT_S)
+            for spec, metrics, error, trace in finished:
+                outcomes[spec] = _outcome(spec, spec.folder(out_dir), metrics, error, trace)
+                bar.update(1)
     return [outcomes[spec] for spec, _ in jobs]
 
 
-def _collect(spec: RunSpec, future, out_dir: Path) -> RunOutcome:
-    try:
-        metrics, error, trace = future.result()
-    except Exception as err:  # the worker process itself died (e.g. a native crash)
-        metrics, error, trace = None, f"worker died: {type(err).__name__}: {err}", None
+def run_in_pool(pending: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path,
+                workers: int) -> Iterator[tuple]:
+    """Yield (spec, metrics, error, traceback) as the local process pool finishes each run."""
+    context = _pool_context()
+    with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context,
+                             initializer=init_worker,
+                             initargs=(context.Value("i", 0),)) as pool:
+        futures = {pool.submit(execute_run, spec, config, spec.folder(out_dir)): spec
+                   for spec, config in pending}
+        for future in as_completed(futures):
+            try:
+                result = future.result()
+            except Exception as err:  # the worker process itself died (e.g. a native crash)
+                result = None, f"worker died: {type(err).__name__}: {err}", None
+            yield (futures[future], *result)
+
+
+def _outcome(spec: RunSpec, folder: Path, metrics: dict | None, error: str | None,
+             trace: str | None) -> RunOutcome:
     if error is not None:
-        log.error("run %s failed: %s", spec.folder(out_dir), error)
+        log.error("run %s failed: %s", folder, error)
         log.debug("%s", trace)
-    return RunOutcome(spec, spec.folder(out_dir), metrics, error, True, trace)
+    return RunOutcome(spec, folder, metrics, error, True, trace)
 
 
 # --- outputs -----------------------------------------------------------------------------------
@@ -244,15 +266,22 @@ def _collect(spec: RunSpec, future, out_dir: Path) -> RunOutcome:
 def benchmark(worlds: str, strategies: str = "gnt,frontier", mappings: str = "slam",
               seeds: str = "0-2", ablations: str = "", config_path: Path | None = None,
               out_dir: Path = Path("runs/benchmark"), workers: int | None = None,
-              max_steps: int | None = None, progress: bool = False) -> BenchmarkResult:
-    """Run (or resume) the benchmark and write every output; returns the run outcomes."""
+              max_steps: int | None = None, progress: bool = False,
+              scheduler: str | None = None,
+              connect_timeout_s: float | None = None) -> BenchmarkResult:
+    """Run (or resume) the benchmark and write every output; returns the run outcomes.
+    With ``scheduler`` (``tcp://HOST:PORT``) the runs are Dask tasks on that cluster."""
+    if scheduler is not None and workers is not None:
+        raise ConfigError("--workers is for the local pool; with --scheduler the cluster's "
+                          "workers run the benchmark (start them with dask worker)")
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     specs = plan_runs(worlds, strategies, mappings, seeds, ablations)
     jobs = [(spec, run_config(spec, config_path, max_steps)) for spec in specs]
     out_dir.mkdir(parents=True, exist_ok=True)
-    result = BenchmarkResult(execute_runs(jobs, out_dir, workers, progress))
+    result = BenchmarkResult(execute_runs(jobs, out_dir, workers, progress, scheduler,
+                                          connect_timeout_s))
     rows = [csv_row(o) for o in result.outcomes]
     write_results_csv(out_dir / "results.csv", rows)
     result.summary_path = write_summary(out_dir / "summary.md", rows)
@@ -267,8 +296,9 @@ def benchmark(worlds: str, strategies: str = "gnt,frontier", mappings: str = "sl
 
 def run_benchmark(worlds: str, strategies: str, mappings: str, seeds: str, ablations: str,
                   config_path: Path | None, out_dir: Path, workers: int | None,
-                  max_steps: int | None, progress: bool) -> Path:
+                  max_steps: int | None, progress: bool, scheduler: str | None = None,
+                  connect_timeout_s: float | None = None) -> Path:
     """The CLI's entry point: :func:`benchmark`, returning the path of summary.md."""
     result = benchmark(worlds, strategies, mappings, seeds, ablations, config_path,
-                       Path(out_dir), workers, max_steps, progress)
+                       Path(out_dir), workers, max_steps, progress, scheduler, connect_timeout_s)
     return result.summary_path

@@ -36,14 +36,14 @@ TABLE_METRICS = (
 )
 RATIO_FORMAT = "{:.2f}"
 IDENTITY_COLUMNS = ("world", "label", "strategy", "ablation", "mapping", "seed")
-ERROR_TERMINATION = "error"
+ERROR_TERMINATION = "failed"
 
 
 # --- results.csv -------------------------------------------------------------------------------
 
 def csv_row(outcome) -> dict:
     """A RunOutcome as a results.csv row: identity columns, then the metrics.json scalars
-    (dicts flattened as ``key.sub``; a failed run has terminated = "error" and its error)."""
+    (dicts flattened as ``key.sub``; a failed run has terminated = "failed" and its error)."""
     spec = outcome.spec
     row: dict = dict(zip(IDENTITY_COLUMNS, (spec.world_key, spec.label, spec.strategy,
                                             spec.ablation or "", spec.mapping, spec.seed),

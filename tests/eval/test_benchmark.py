@@ -126,7 +126,7 @@ def test_summary_efficiency_ratio_and_missing_values(tmp_path):
     outcomes.append(RunOutcome(failed, failed.folder(tmp_path), None, "RuntimeError: boom", True))
     rows = [csv_row(o) for o in outcomes]
     assert rows[0]["gap_events.merge"] == 1 and "coverage_curve" not in rows[0]
-    assert rows[-1]["terminated"] == "error" and "boom" in rows[-1]["error"]
+    assert rows[-1]["terminated"] == "failed" and "boom" in rows[-1]["error"]
     assert efficiency_ratio(rows[0], rows) == pytest.approx(0.5)
     assert efficiency_ratio(rows[2], rows) is None  # frontier never reached 95 %
     assert efficiency_ratio(rows[1], rows) is None  # the reference itself
@@ -134,7 +134,7 @@ def test_summary_efficiency_ratio_and_missing_values(tmp_path):
     assert "## paper_corridor" in text and "## all worlds" in text
     gnt_line = next(line for line in text.splitlines() if line.startswith("| gnt | slam"))
     assert "0.50 [0.50–0.50] (1/3)" in gnt_line  # one pair of 3 gnt runs has both values
-    assert "2 complete, 1 error" in gnt_line
+    assert "2 complete, 1 failed" in gnt_line
     assert format_stat([None, None], "{:.1f}") == "—"
     assert format_stat([1.0, 2.0, 3.0], "{:.1f}") == "2.0 [1.5–2.5]"
 
