@@ -27,6 +27,7 @@ import os
 import traceback
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -220,20 +221,29 @@ def execute_runs(jobs: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, worke
         else:
             pending.append((spec, config))
     log.info("%d runs: %d finished, %d to run", len(jobs), len(outcomes), len(pending))
-    with tqdm(total=len(jobs), initial=len(outcomes), disable=not progress, unit="run",
-              desc="benchmark") as bar:
-        if pending:
-            if scheduler is None:
-                finished = run_in_pool(pending, out_dir, workers)
-            else:
-                from gnt_slam.eval.dask_runner import CONNECT_TIMEOUT_S, run_on_cluster
+    with ExitStack() as stack:
+        client = None
+        if pending and scheduler is not None:  # connect first: a clear error before any bar
+            from gnt_slam.eval.dask_runner import connect
 
-                finished = run_on_cluster(pending, out_dir, scheduler,
-                                          connect_timeout_s or CONNECT_TIMEOUT_S)
-            for spec, metrics, error, trace in finished:
+            client = stack.enter_context(connect(scheduler, connect_timeout_s))
+        with tqdm(total=len(jobs), initial=len(outcomes), disable=not progress, unit="run",
+                  desc="benchmark") as bar:
+            for spec, metrics, error, trace in _finish(pending, out_dir, workers, client):
                 outcomes[spec] = _outcome(spec, spec.folder(out_dir), metrics, error, trace)
                 bar.update(1)
     return [outcomes[spec] for spec, _ in jobs]
+
+
+def _finish(pending: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, workers: int,
+            client) -> Iterator[tuple]:
+    if not pending:
+        return iter(())
+    if client is None:
+        return run_in_pool(pending, out_dir, workers)
+    from gnt_slam.eval.dask_runner import run_on_cluster
+
+    return run_on_cluster(pending, out_dir, client)
 
 
 def run_in_pool(pending: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path,

@@ -58,10 +58,11 @@ def make_task(spec, config: GntSlamConfig) -> RunTask:
                    dump_config(config))
 
 
-def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
+def connect(address: str, timeout_s: float | None = None):
     """A Client of the scheduler at ``address`` with at least one worker, or SchedulerError."""
     from distributed import Client
 
+    timeout_s = CONNECT_TIMEOUT_S if timeout_s is None else timeout_s
     try:
         client = Client(address, timeout=timeout_s, set_as_default=False)
     except (OSError, TimeoutError, ValueError, TypeError) as err:
@@ -69,34 +70,28 @@ def connect(address: str, timeout_s: float = CONNECT_TIMEOUT_S):
                              f"({type(err).__name__}: {err})".replace("\n", " ")) from None
     try:
         client.wait_for_workers(1, timeout=timeout_s)
-    except (OSError, TimeoutError) as err:
+    except (OSError, TimeoutError):
         client.close()
         raise SchedulerError(f"the Dask scheduler at {address!r} has no worker after "
-                             f"{timeout_s:g} s (start some: dask worker {address})") from err
+                             f"{timeout_s:g} s (start some: dask worker {address})") from None
     return client
 
 
-def run_on_cluster(pending: list, out_dir: Path, address: str,
-                   timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[tuple]:
-    """Yield (spec, metrics, error, traceback) as the cluster finishes each pending run;
-    the run folders of successful runs are unpacked in place first."""
+def run_on_cluster(pending: list, out_dir: Path, client) -> Iterator[tuple]:
+    """Yield (spec, metrics, error, traceback) as the cluster of ``client`` finishes each
+    pending run; the run folders of successful runs are unpacked in place first."""
     from distributed import as_completed
 
     tasks = [(spec, make_task(spec, config)) for spec, config in pending]
-    client = connect(address, timeout_s)
-    try:
-        log.info("%d runs on %s (%d workers)", len(tasks), address,
-                 len(client.scheduler_info(n_workers=-1)["workers"]))
-        batch = uuid.uuid4().hex[:8]
-        futures = {client.submit(run_task, task, pure=False,
-                                 key=f"gnt-slam-run-{batch}-{k}"): spec
-                   for k, (spec, task) in enumerate(tasks)}
-        for future in as_completed(futures, loop=client.loop):
-            spec = futures.pop(future)
-            yield (spec, *_collect(future, spec.folder(out_dir)))
-            future.release()
-    finally:
-        client.close()
+    log.info("%d runs on %s (%d workers)", len(tasks), client.scheduler.address,
+             len(client.scheduler_info(n_workers=-1)["workers"]))
+    batch = uuid.uuid4().hex[:8]
+    futures = {client.submit(run_task, task, pure=False, key=f"gnt-slam-run-{batch}-{k}"): spec
+               for k, (spec, task) in enumerate(tasks)}
+    for future in as_completed(futures, loop=client.loop):
+        spec = futures.pop(future)
+        yield (spec, *_collect(future, spec.folder(out_dir)))
+        future.release()
 
 
 def _collect(future, folder: Path) -> tuple[dict | None, str | None, str | None]:
