@@ -1,6 +1,7 @@
 """`gnt-slam` command line: wiring only. The library functions do the work.
 
-The one error boundary: any :class:`GntSlamError` is printed as one line and exits 2.
+The one error boundary (:func:`main`): a :class:`GntSlamError` or a usage error (unknown option,
+bad value) is printed as one line and exits 2; anything else is a bug and shows its traceback.
 """
 
 from __future__ import annotations
@@ -118,25 +119,48 @@ def slam(
     )
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point with the one error boundary: GntSlamError -> one line, exit 2."""
+def _click_exception_types() -> tuple[type[Exception], ...]:
+    """The ClickException classes this typer raises: its vendored click's (typer >= 0.25), or
+    click's own (older typer), found from typer's own BadParameter rather than assumed."""
+    types = {c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException"}
     try:
-        app(args=argv, standalone_mode=False)
+        import click
+
+        types.add(click.ClickException)
+    except ImportError:
+        pass
+    return tuple(types)
+
+
+def _usage_line(exc: Exception) -> str:
+    """A click usage error as one line: ``gnt-slam explore: error: No such option: --wrold``."""
+    ctx = getattr(exc, "ctx", None)
+    where = ctx.command_path if ctx is not None else "gnt-slam"
+    message = " ".join(line.strip() for line in exc.format_message().splitlines() if line.strip())
+    hint = f" (see '{where} --help')" if ctx is not None else ""
+    return f"{where}: error: {message}{hint}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point with the one error boundary: GntSlamError -> one line, exit 2; a usage
+    error (unknown option, bad value) -> one line, click's exit code (2); Ctrl-C -> 130."""
+    try:
+        code = app(args=argv, prog_name="gnt-slam", standalone_mode=False)
     except GntSlamError as err:
         print(f"gnt-slam: error: {err}", file=sys.stderr)
         return 2
-    except typer.Abort:
-        return 130
-    except SystemExit as exc:  # click's usage errors / --help
-        return int(exc.code or 0)
-    except Exception as exc:  # click exceptions carry their own exit code
-        import click
-
-        if isinstance(exc, click.ClickException):
+    except _click_exception_types() as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":  # bare `gnt-slam`: the help text
             exc.show()
-            return exc.exit_code
-        raise
-    return 0
+        else:
+            print(_usage_line(exc), file=sys.stderr)
+        return exc.exit_code
+    except (typer.Abort, KeyboardInterrupt):
+        print("gnt-slam: interrupted", file=sys.stderr)
+        return 130
+    except SystemExit as exc:
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return code if isinstance(code, int) else 0
 
 
 if __name__ == "__main__":
