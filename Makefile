@@ -1,5 +1,10 @@
 # gnt_slam: one-command set-up, demo and tests.
-PY      ?= python3.11
+# Python: the newest supported one on PATH that runs and can make a virtualenv, or PY=...
+SUPPORTED_PYTHONS := python3.13 python3.12 python3.11
+PY_CHECK := import sys, venv, ensurepip; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))
+FOUND_PY := $(shell for p in $(SUPPORTED_PYTHONS); do \
+              $$p -c '$(PY_CHECK)' >/dev/null 2>&1 && { echo $$p; break; }; done)
+PY      ?= $(FOUND_PY)
 VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
@@ -15,7 +20,17 @@ $(STAMP): pyproject.toml
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null; \
 	  else echo "warning: libusb-1.0-0 missing; install it for open3d" >&2; fi; \
 	fi
-	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	@if [ ! -x $(BIN)/python ]; then \
+	  if [ -z "$(PY)" ]; then \
+	    echo "error: no Python 3.11-3.13 with venv found on PATH (tried $(SUPPORTED_PYTHONS)); install one or run make PY=/path/to/python3.1x" >&2; exit 1; \
+	  fi; \
+	  if ! $(PY) -c '$(PY_CHECK)' >/dev/null 2>&1; then \
+	    echo "error: PY=$(PY) is not a Python 3.11-3.13 with the venv module" >&2; exit 1; \
+	  fi; \
+	  echo "creating $(VENV) with $(PY) ($$($(PY) --version 2>&1))"; \
+	  $(PY) -m venv $(VENV); \
+	fi
+	@echo "using $$($(BIN)/python --version 2>&1) in $(VENV)"
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	@touch $(STAMP)
