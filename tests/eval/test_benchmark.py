@@ -5,6 +5,11 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -183,8 +188,9 @@ def test_read_finished_reads_metrics_of_finished_runs_only(tmp_path):
 # --- a small real benchmark -------------------------------------------------------------------
 
 def _metrics_mtimes(out: Path) -> dict[str, int]:
+    """metrics.json of every finished run folder (not of hidden ones still being written)."""
     return {str(p.relative_to(out)): p.stat().st_mtime_ns
-            for p in sorted((out / "runs").rglob("metrics.json"))}
+            for p in sorted(out.glob("runs/*/*/*/seed*/metrics.json"))}
 
 
 @pytest.mark.slow
@@ -222,3 +228,39 @@ def test_two_worlds_two_strategies_benchmark_and_resume(tmp_path):
     assert _metrics_mtimes(out) == first
     with (out / "results.csv").open() as f:
         assert list(csv.DictReader(f)) == rows
+
+
+@pytest.mark.slow
+def test_benchmark_killed_mid_way_resumes_only_unfinished_runs(tmp_path):
+    """kill -9 of the benchmark and its pool: finished runs stay, nothing half-written looks
+    finished, and the next invocation computes exactly the runs that were missing."""
+    out = tmp_path / "bench"
+    args = dict(worlds="paper_corridor", strategies="gnt,frontier", mappings="slam",
+                seeds="0-2", max_steps=60)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in (str(Path(__file__).resolve().parents[2]), os.environ.get("PYTHONPATH")) if p))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gnt_slam.cli", "benchmark", "--worlds", args["worlds"],
+         "--strategies", args["strategies"], "--seeds", args["seeds"], "--max-steps",
+         str(args["max_steps"]), "--workers", "1", "--out", str(out)],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not ((out / "runs").exists() and _metrics_mtimes(out)):
+        assert proc.poll() is None and time.monotonic() < deadline, "no run finished"
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = _metrics_mtimes(out)
+    assert 1 <= len(before) < 6
+    assert not (out / "results.csv").exists()
+    visible = [p for p in (out / "runs").glob("*/*/*/*") if not p.name.startswith(".")]
+    assert sorted(str(p.relative_to(out) / "metrics.json") for p in visible) == sorted(before)
+
+    result = benchmark(out_dir=out, workers=2, **args)
+    assert result.count(executed=False) == len(before)
+    assert result.count(executed=True) == 6 - len(before)
+    assert result.count(failed=True) == 0
+    after = _metrics_mtimes(out)
+    assert len(after) == 6 and {k: after[k] for k in before} == before  # untouched
+    with (out / "results.csv").open() as f:
+        assert len(list(csv.DictReader(f))) == 6
