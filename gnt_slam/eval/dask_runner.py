@@ -14,7 +14,10 @@ recorded exactly once.
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import logging
+import tarfile
 import uuid
 from collections.abc import Iterator
 from pathlib import Path
@@ -97,9 +100,16 @@ def run_on_cluster(pending: list, out_dir: Path, client) -> Iterator[tuple]:
 def _collect(future, folder: Path) -> tuple[dict | None, str | None, str | None]:
     try:
         result: TaskResult = future.result()
+    except (asyncio.CancelledError, concurrent.futures.CancelledError):
+        raise SchedulerError("lost the Dask scheduler mid-benchmark; the finished runs are kept: "
+                             "run the same command again to resume") from None
     except Exception as err:  # KilledWorker, or the task could not even start on the worker
         return None, f"worker failed: {type(err).__name__}: {err}", None
-    if result.metrics is not None:
+    if result.metrics is None:
+        return None, result.error, result.traceback
+    try:
         with atomic_folder(folder) as tmp:
             unpack_folder(result.folder_tar, tmp)
-    return result.metrics, result.error, result.traceback
+    except (OSError, tarfile.TarError, GntSlamError) as err:
+        return None, f"cannot write the run folder {folder}: {type(err).__name__}: {err}", None
+    return result.metrics, None, None

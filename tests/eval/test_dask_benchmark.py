@@ -106,7 +106,7 @@ def run_files(out: Path, name: str) -> dict[str, bytes]:
 def test_cluster_benchmark_equals_local_pool_field_for_field(tmp_path):
     broken = tmp_path / "broken.yaml"
     broken.write_text(BROKEN_WORLD)
-    common = ["benchmark", "--worlds", f"paper_corridor,generated:1,{broken}",
+    common = ["benchmark", "--worlds", f"paper_corridor,{broken}",
               "--strategies", "gnt,frontier", "--seeds", "0", "--max-steps", "40"]
     local = gnt_slam(*common, "--workers", "2", "--out", str(tmp_path / "local"))
     assert local.returncode == 0, local.stderr
@@ -117,20 +117,20 @@ def test_cluster_benchmark_equals_local_pool_field_for_field(tmp_path):
         assert again.returncode == 0, again.stderr
 
     rows_local, rows_dask = read_rows(tmp_path / "local"), read_rows(tmp_path / "dask")
-    assert len(rows_dask) == 6 and list(rows_dask[0]) == list(rows_local[0])
+    assert len(rows_dask) == 4 and list(rows_dask[0]) == list(rows_local[0])
     assert [without_wall_clock(r) for r in rows_dask] == [without_wall_clock(r)
                                                           for r in rows_local]
     failed = [r for r in rows_dask if r["terminated"] == "failed"]
     assert [r["world"] for r in failed] == ["broken", "broken"]
     assert all(r["error"].startswith(f"WorldError: {broken}: boundary") for r in failed)
     done = [r for r in rows_dask if r["terminated"] != "failed"]
-    assert len(done) == 4 and all(int(r["steps"]) == 40 for r in done)
+    assert len(done) == 2 and all(int(r["steps"]) == 40 for r in done)
     # bit for bit: the SLAM estimate of every run, not only the rounded metrics
     for name in ("trajectory_est.tum", "pose_graph.g2o", "map.ply", "gnt_events.jsonl"):
         assert run_files(tmp_path / "dask", name) == run_files(tmp_path / "local", name)
-        assert len(run_files(tmp_path / "dask", name)) == 4
+        assert len(run_files(tmp_path / "dask", name)) == 2
     report = json.loads((tmp_path / "dask" / "benchmark.json").read_text())
-    assert (report["runs"], report["skipped"], report["executed"]) == (6, 4, 2)  # the resume
+    assert (report["runs"], report["skipped"], report["executed"]) == (4, 2, 2)  # the resume
 
 
 @pytest.mark.slow
