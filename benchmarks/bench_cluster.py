@@ -4,7 +4,7 @@ Starts `dask scheduler` and N `dask worker --nthreads 1` processes, runs the sam
 `gnt-slam benchmark` once with `--workers N` and once with `--scheduler`, checks that the two
 results.csv agree apart from wall-clock fields, and prints the times.
 
-    python benchmarks/bench_cluster.py [--workers 2] [--max-steps 150] [--seeds 0-3]
+    python benchmarks/bench_cluster.py [--workers 2] [--max-steps 150] [--seeds 0-3] [--dask-first]
 """
 
 from __future__ import annotations
@@ -56,6 +56,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--max-steps", type=int, default=150)
     parser.add_argument("--seeds", default="0-3")
+    parser.add_argument("--dask-first", action="store_true", help="time the cluster first")
     args = parser.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix="bench_cluster-"))
     sched_file = tmp / "scheduler.json"
@@ -69,8 +70,10 @@ def main() -> None:
                          "--local-directory", str(tmp / f"w{k}")], tmp / f"w{k}.log")
                   for k in range(args.workers)]
         time.sleep(5)  # workers register
-        t_local = timed_benchmark(["--workers", str(args.workers)], tmp / "local", args)
-        t_dask = timed_benchmark(["--scheduler", address], tmp / "dask", args)
+        runs = {"local": ["--workers", str(args.workers)], "dask": ["--scheduler", address]}
+        order = ["dask", "local"] if args.dask_first else ["local", "dask"]
+        wall_s = {name: timed_benchmark(runs[name], tmp / name, args) for name in order}
+        t_local, t_dask = wall_s["local"], wall_s["dask"]
     finally:
         for proc in procs:
             os.killpg(proc.pid, signal.SIGTERM)
