@@ -190,6 +190,9 @@ class PlanningConfig(_Section):
     escape_radius_m: float = Field(0.6, ge=0.0)  # start inside inflation: nearest free cell
     goal_snap_radius_m: float = Field(1.5, ge=0.0)  # goals in inflation/unknown snap this far
     shortcut_max_m: float = Field(8.0, gt=0.0)  # longest line-of-sight shortcut tested
+    # path costs of a strategy's targets: Dijkstra first only up to this cost (~ metres x the
+    # wall penalty); beyond it the full field (planning/navigator.py)
+    local_field_cost: float = Field(40.0, gt=0.0)
     # controller and navigator
     rotate_in_place_rad: float = Field(0.8, gt=0.0)  # heading error above which to turn on spot
     heading_gain: float = Field(2.0, gt=0.0)  # omega = gain * heading error (clipped)

@@ -32,7 +32,14 @@ TABLE_METRICS = (
     ("steps", "steps", "{:.0f}"),
     ("ate_rmse_m", "ATE SLAM [m]", "{:.3f}"),
     ("ate_rmse_odom_m", "ATE odometry [m]", "{:.3f}"),
+    ("finish_overhead", "finish overhead", "{:.2f}"),
+    ("leaves_closed_by.unresolved", "leaves unresolved", "{:.0f}"),
+    ("collisions", "collisions", "{:.0f}"),
     ("wall_time_s", "wall time [s]", "{:.1f}"),
+    ("step_time_ms.mean", "step mean [ms]", "{:.1f}"),
+    ("step_time_ms.p95", "step p95 [ms]", "{:.1f}"),
+    ("real_time_factor", "real-time factor", "{:.1f}"),
+    ("peak_rss_mib", "peak RSS [MiB]", "{:.0f}"),
 )
 RATIO_FORMAT = "{:.2f}"
 IDENTITY_COLUMNS = ("world", "label", "strategy", "ablation", "mapping", "seed")

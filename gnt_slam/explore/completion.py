@@ -60,9 +60,9 @@ PROBE_M = 1.0  # how far beyond a frontier its unknown space is measured
 
 
 def unknown_behind_m2(grid, frontier: Frontier) -> float:
-    """Unknown area within PROBE_M of a frontier's cells (a local window, not the grid): the
-    inside of a thick wall showing through a gap in its surface borders a few cells of unknown,
-    unexplored space beyond a doorway borders metres of it."""
+    """Reachable unknown area (OccupancyGrid.unseen_reachable) within PROBE_M of a frontier's
+    cells, in a local window: the inside of a thick wall showing through a gap in its surface
+    borders none of it, unexplored space beyond a doorway borders metres of it."""
     res = grid.resolution_m
     pad = int(np.ceil(PROBE_M / res))
     rc = grid.world_to_cell(frontier.cells_xy)
@@ -71,5 +71,5 @@ def unknown_behind_m2(grid, frontier: Frontier) -> float:
     window = np.ones(tuple(hi - lo), dtype=bool)
     window[rc[:, 0] - lo[0], rc[:, 1] - lo[1]] = False
     near = ndimage.distance_transform_edt(window) * res <= PROBE_M
-    unknown = ~grid.known[lo[0]:hi[0], lo[1]:hi[1]]
-    return float(np.count_nonzero(near & unknown)) * res * res
+    unseen = grid.unseen_reachable(grid.open_label_at(frontier.goal_xy))
+    return float(np.count_nonzero(near & unseen[lo[0]:hi[0], lo[1]:hi[1]])) * res * res

@@ -9,10 +9,11 @@ out of one sweep:
 
 - ``seen_fraction``: the share of the swept samples the map has observed (map-aware
   primitives: at ``seen_fraction_primitive`` the leaf is primitive);
-- ``unseen_m2``: the unknown area the sweep covers, each sample weighted by the area of its
-  polar cell ``r dtheta dr`` -- the expected gain of chasing the gap (next-best-view utility,
-  Gonzalez-Banos & Latombe, IJRR 2002) and the test of a faux gap: a jagged wall, clutter or a
-  doubled wall hides almost nothing, whatever its depth jump looks like.
+- ``unseen_m2``: the unknown area the sweep covers that the robot can reach (the unknown cells
+  of its open component, OccupancyGrid.open_labels: passability), each sample weighted by the
+  area of its polar cell ``r dtheta dr`` -- the expected gain of chasing the gap (next-best-view
+  utility, Gonzalez-Banos & Latombe, IJRR 2002) and the test of a faux gap: a jagged wall,
+  clutter or a doubled wall hides almost nothing, whatever its depth jump looks like.
 
 Sampling at half the grid resolution never skips a wall cell.
 """
@@ -47,8 +48,11 @@ def hidden_region(
     r_max_m: float,
     span_rad: float = SPAN_RAD,
     n_rays: int = N_RAYS,
+    unseen_mask: np.ndarray | None = None,
 ) -> HiddenRegion:
-    """The region a gap seen from ``robot_xy`` hides (module docstring)."""
+    """The region a gap seen from ``robot_xy`` hides (module docstring). With ``unseen_mask``
+    (the grid's unknown cells the robot can reach, OccupancyGrid.unseen_reachable) only those
+    count as unseen area."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
         return NOTHING_HIDDEN
@@ -63,6 +67,10 @@ def hidden_region(
     state = np.full(len(cells), -1, dtype=np.int8)  # outside the grid: unknown
     state[inside] = grid.state[cells[inside, 0], cells[inside, 1]]
     state = state.reshape(points.shape[:2])
+    reachable = np.full(len(cells), unseen_mask is None)
+    if unseen_mask is not None:
+        reachable[inside] = unseen_mask[cells[inside, 0], cells[inside, 1]]
+    reachable = reachable.reshape(points.shape[:2])
     known = state != -1
     wall = state == 100
     region = np.cumsum(wall, axis=1) == 0  # each ray up to its first wall sample
@@ -70,7 +78,7 @@ def hidden_region(
         return NOTHING_HIDDEN
     d_theta = span_rad / max(n_rays - 1, 1)
     area_m2 = radii[None, :] * d_theta * step_m * np.ones_like(state, dtype=float)
-    unseen_m2 = float(area_m2[region & ~known].sum())
+    unseen_m2 = float(area_m2[region & ~known & reachable].sum())
     return HiddenRegion(float(known[region].mean()), unseen_m2)
 
 
@@ -95,6 +103,7 @@ class HiddenRegionJudge:
         if epoch != self._epoch:
             self._epoch, self._cache = epoch, {}
         self._robot_xy = np.asarray(robot_xy, dtype=float)[:2]
+        self._unseen = grid.unseen_reachable(grid.open_label_at(self._robot_xy))
 
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
@@ -107,7 +116,8 @@ class HiddenRegionJudge:
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
             if version == grid.version or far:
                 return region
-        region = hidden_region(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m)
+        region = hidden_region(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
+                               unseen_mask=self._unseen)
         self._cache[key] = (grid.version, region)
         return region
 

@@ -49,7 +49,7 @@ class Navigator:
         self._path_grid: OccupancyGrid | None = None
         self._graph_grid: OccupancyGrid | None = None
         self._graph: GridGraph | None = None
-        self._field: DistanceField | None = None
+        self._fields: dict[tuple, DistanceField] = {}
         self._best_remaining_m = np.inf
         self._since_progress_s = 0.0
         self._backup_s = 0.0  # recovery: time left to back away from a bumper contact
@@ -105,34 +105,48 @@ class Navigator:
 
     # --- distance field ----------------------------------------------------------------------
 
-    def distance_field(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> DistanceField:
-        """Dijkstra from the robot (cached per grid snapshot and start cell)."""
+    def distance_field(self, T_map_robot: np.ndarray, grid: OccupancyGrid,
+                       limit: float = np.inf) -> DistanceField:
+        """Dijkstra from the robot (cached per grid snapshot, start cell and cost limit; a
+        full field also answers for a limited one)."""
         start_xy = np.asarray(T_map_robot, dtype=float)[:2]
         if self._graph_grid is not grid:
             self._graph = GridGraph(grid, self.config)
             self._graph_grid = grid
-            self._field = None
-        field = self._field
-        same_cell = field is not None and np.array_equal(
-            grid.world_to_cell(start_xy)[0], grid.world_to_cell(field.start_xy)[0])
-        if not same_cell:
-            field = DistanceField(grid, self.config, start_xy, self._graph)
-            self._field = field
+            self._fields = {}
+        cell = tuple(grid.world_to_cell(start_xy)[0])
+        for key in ((cell, np.inf), (cell, limit)):
+            if key in self._fields:
+                return self._fields[key]
+        if len(self._fields) > 4 or any(k[0] != cell for k in self._fields):
+            self._fields = {}
+        field = DistanceField(grid, self.config, start_xy, self._graph, limit=limit)
+        self._fields[(cell, limit)] = field
         return field
 
     def path_cost_from(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> Callable:
         """xy -> path length [m] from the robot (inf if unreachable); targets in unknown or
-        inflated cells are snapped as goals are (snap distance added). One Dijkstra, reused."""
-        field = self.distance_field(T_map_robot, grid)
+        inflated cells are snapped as goals are (snap distance added). The Dijkstra first runs
+        only to ``local_field_cost`` (the targets a strategy weighs are mostly within sensor
+        reach: the cost follows the robot's surroundings, not the building); a target beyond it
+        gets the full field, computed once."""
         radius_m = self.config.goal_snap_radius_m
+        fields = [self.distance_field(T_map_robot, grid, limit=self.config.local_field_cost)]
 
-        def cost(xy) -> float:
-            xy = np.asarray(xy, dtype=float).reshape(2)
+        def cost_in(field: DistanceField, xy: np.ndarray) -> float:
             cell = field.snap_goal(xy, radius_m)
             if cell is None:
                 return float("inf")
             snap_m = float(np.hypot(*(grid.cell_to_world(cell)[0] - xy)))
             return field.length_to_cell(cell) + snap_m
+
+        def cost(xy) -> float:
+            xy = np.asarray(xy, dtype=float).reshape(2)
+            c = cost_in(fields[0], xy)
+            if not np.isfinite(c) and np.isfinite(fields[0].limit):
+                fields[0] = self.distance_field(T_map_robot, grid)
+                c = cost_in(fields[0], xy)
+            return c
 
         return cost
 

@@ -146,6 +146,35 @@ class OccupancyGrid:
         return self._lookup(self.clearance_m, points_xy, 0.0)
 
     @cached_property
+    def open_labels(self) -> np.ndarray:
+        """Connected components (8-neighbour) of the cells a robot body fits in, unknown cells
+        counted as open: where the robot could go if the unknown were free. Unseen space a
+        robot cannot get to or see into from such a place (the inside of a thick wall behind a
+        hole in its mapped surface) lies in no component of the robot's."""
+        open_ = ~self.occupied & (self.clearance_m > self.lethal_m)
+        labels, _ = ndimage.label(open_, structure=_EIGHT)
+        return labels
+
+    def open_label_at(self, xy: np.ndarray) -> int:
+        """The open component of a point (its nearest traversable cell's if it is not open)."""
+        cell = self.world_to_cell(xy)[0]
+        if not self.in_bounds(cell)[0]:
+            return 0
+        label = int(self.open_labels[cell[0], cell[1]])
+        if label == 0:
+            near = self.nearest_traversable_rc[:, cell[0], cell[1]]
+            label = int(self.open_labels[near[0], near[1]]) if near[0] >= 0 else 0
+        return label
+
+    def unseen_reachable(self, label: int) -> np.ndarray:
+        """Bool (H, W): unknown cells of open component ``label`` (cached per label)."""
+        cache = self.__dict__.setdefault("_unseen_cache", {})
+        if label not in cache:
+            cache.clear()
+            cache[label] = ~self.known & (self.open_labels == label) & (label > 0)
+        return cache[label]
+
+    @cached_property
     def nearest_traversable_rc(self) -> np.ndarray:
         """(2, H, W) [row, col] of the nearest traversable cell of every cell."""
         if not self.traversable.any():

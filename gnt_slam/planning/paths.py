@@ -91,8 +91,9 @@ class DistanceField:
     unreachable; predecessors give the path to any reached cell."""
 
     def __init__(self, grid: OccupancyGrid, config: PlanningConfig, start_xy: np.ndarray,
-                 graph: GridGraph | None = None):
+                 graph: GridGraph | None = None, limit: float = np.inf):
         self.grid = grid
+        self.limit = float(limit)  # Dijkstra stops at this cost: cells beyond it read inf
         self.start_xy = np.asarray(start_xy, dtype=float).reshape(2)
         self.cost = np.full(grid.shape, np.inf)  # what Dijkstra minimised (wall penalty)
         self.start_rc = _escape_cell(grid, config, self.start_xy)
@@ -105,7 +106,7 @@ class DistanceField:
             return
         self._graph = graph = GridGraph(grid, config) if graph is None else graph
         cost, pred = dijkstra(graph.csr, directed=True, indices=graph.node(self.start_rc),
-                              return_predecessors=True)
+                              return_predecessors=True, limit=self.limit)
         self._pred = pred.astype(np.int32)
         self._escape_m = float(np.hypot(*(grid.cell_to_world(self.start_rc)[0] - start_xy)))
         self.cost[graph.cells_rc[:, 0], graph.cells_rc[:, 1]] = cost

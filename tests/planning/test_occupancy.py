@@ -114,3 +114,57 @@ def test_builder_rebuilds_after_loop_closure(scene, planning_config):
     second = builder.update(_fake_mapper(shifted, rebuilds=1))
     assert builder.full_rebuilds == 2 and second.version > first.version
     assert second.free_mask([[10.3, 5.0]])[0] and not first.known_mask([[10.3, 5.0]])[0]
+
+
+def _state_room():
+    """10 x 6 m at 0.1 m: free room x < 5 m, a 0.6 m thick wall at x 5.0-5.6 m whose inside
+    was never seen (unknown, with one missing surface cell), a doorway at y 2.5-3.5 m, and
+    unknown space beyond."""
+    from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN
+
+    state = np.full((60, 100), UNKNOWN, dtype=np.int8)
+    state[:, :50] = FREE
+    state[:, 50] = OCCUPIED  # the wall's mapped surface ...
+    state[:, 55] = OCCUPIED
+    state[[0, -1], 50:56] = OCCUPIED
+    state[25:35, 50:56] = FREE  # ... with a doorway through it
+    state[10, 50] = FREE  # a hole in the surface: the wall's inside shows as a frontier
+    state[0, :50] = state[-1, :50] = OCCUPIED
+    state[:, 0] = OCCUPIED
+    return state
+
+
+def test_unseen_space_counts_only_where_a_robot_could_get_to():
+    from gnt_slam.planning.occupancy import OccupancyGrid
+
+    grid = OccupancyGrid(_state_room(), np.zeros(2), 0.1, 0.3, lethal_m=0.25)
+    label = grid.open_label_at(np.array([2.0, 3.0]))
+    unseen = grid.unseen_reachable(label)
+    assert label > 0
+    assert unseen[30, 80]  # beyond the doorway
+    assert not unseen[15, 52:55].any()  # inside the wall, behind its hole
+    assert not unseen[30, 20]  # known free is not unseen
+
+
+def test_a_bumper_contact_makes_cells_costly_not_walls(scene, planning_config):
+    from gnt_slam.planning.occupancy import GridBuilder
+    from gnt_slam.planning.paths import cost_factor
+
+    class Mapper:
+        keyframes = scene.keyframes(scene.box(-3, -3, 3, 3), [(0.0, 0.0, 0.0)], max_range_m=6.0)
+
+        class stats:
+            map_rebuilds = 0
+
+    builder = GridBuilder(planning_config, 6.0, 0.2)
+    before = builder.update(Mapper())
+    assert builder.update(Mapper()) is before  # nothing new: the same snapshot
+    builder.add_contact(np.array([0.0, 0.0, 0.0]), forward=True)
+    after = builder.update(Mapper())
+    assert after is not before and after.version > before.version
+    ahead = after.world_to_cell(np.array([[0.25, 0.0]]))[0]
+    behind = after.world_to_cell(np.array([[-0.25, 0.0]]))[0]
+    assert after.contact[tuple(ahead)] and not after.contact[tuple(behind)]
+    assert after.state[tuple(ahead)] == before.state[tuple(ahead)]  # not made a wall
+    factor = cost_factor(after, planning_config)
+    assert factor[tuple(ahead)] >= 1.0 + planning_config.contact_penalty
