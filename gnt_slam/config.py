@@ -140,7 +140,9 @@ class GapConfig(_Section):
 class ChaseConfig(_Section):
     """Which open leaf to chase (gnt_slam/explore/chase.py); each rule is an ablation."""
 
-    utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
+    # unseen area behind the gap / path cost; off (default, measured shorter on the built-in
+    # worlds): the nearest leaf by path, the unseen area serving only to close faux leaves
+    utility: bool = False
     depth_first: bool = True  # finish the leaves descending from the chase in progress first
     tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
     tour_candidates: int = Field(8, ge=2)  # leaves in the tour
@@ -200,6 +202,7 @@ class PlanningConfig(_Section):
     min_speed_mps: float = Field(0.05, ge=0.0)
     off_path_m: float = Field(0.5, gt=0.0)  # replan when farther than this from the path
     progress_epsilon_m: float = Field(0.1, gt=0.0)  # less than this is "no progress"
+    narrow_speed_mps: float = Field(0.15, gt=0.0)  # speed cap in narrow-passage cells
     backup_time_s: float = Field(1.0, ge=0.0)  # after a bumper contact, reverse this long ...
     backup_speed_mps: float = Field(0.1, ge=0.0)  # ... at this speed
 

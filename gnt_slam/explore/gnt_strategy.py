@@ -223,12 +223,12 @@ class GntStrategy:
         return []
 
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
+        """A chase in progress is only replaced by a better leaf (the policy's hysteresis),
+        never dropped because its gap left the candidates for a step (crossed, or its path
+        momentarily blocked): step 2 ends chases."""
         best = self.policy.choose(self._candidates(ctx, gaps), self.chase.target,
                                   ctx.T_map_robot[:2])
-        if best is None:
-            self.chase = Chase()
-            return
-        if best.gap_id == self.chase.target:
+        if best is None or best.gap_id == self.chase.target:
             return
         self.chase = Chase(best.gap_id, ctx.step)
         self.places.record_chase(gaps[best.gap_id].mean_xy)
@@ -267,9 +267,14 @@ class GntStrategy:
         gaps = {g.id: g for g in ctx.gaps}
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
-        if self.chase.target is None or ctx.events:  # 3: re-planned on tree events
+        on_fallback = self._fallback_goal is not None and ctx.nav_status not in (
+            NavStatus.REACHED, *_FAILED)
+        if (self.chase.target is None or ctx.events) and not on_fallback:  # 3: on tree events
             self._choose(ctx, gaps)
-        if self.chase.target is None:  # 4
+        if on_fallback and self.chase.target is None:  # 4: a fallback goal is driven to the end
+            self.frontier_fallback_steps += 1
+            return Decision(self._fallback_goal, target="frontier fallback")
+        if self.chase.target is None:
             if self.tree.applies < self.config.warmup_steps:
                 return Decision(None, target="waiting for gaps")
             return self._fallback(ctx)

@@ -67,7 +67,7 @@ def hidden_region(
     state = np.full(len(cells), -1, dtype=np.int8)  # outside the grid: unknown
     state[inside] = grid.state[cells[inside, 0], cells[inside, 1]]
     state = state.reshape(points.shape[:2])
-    reachable = np.full(len(cells), unseen_mask is None)
+    reachable = np.ones(len(cells), dtype=bool)  # beyond the grid: unknown, open as far as known
     if unseen_mask is not None:
         reachable[inside] = unseen_mask[cells[inside, 0], cells[inside, 1]]
     reachable = reachable.reshape(points.shape[:2])

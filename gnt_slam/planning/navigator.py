@@ -185,7 +185,17 @@ class Navigator:
         if self._no_progress(to_go_m, dt_s):
             return self._give_up(NavStatus.STUCK)
         v_mps, omega_radps = self.controller.command(T_map_robot, self.path_xy)
+        if self._in_narrow_passage(T_map_robot, grid):  # creep through tight doorways
+            v_mps = min(v_mps, self.config.narrow_speed_mps)
         return NavCommand(v_mps, omega_radps, NavStatus.MOVING)
+
+    def _in_narrow_passage(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
+        """The robot, or the point a robot radius ahead of it, is in a narrow-passage cell."""
+        ahead_xy = T_map_robot[:2] + 2.0 * grid.lethal_m * np.array(
+            [np.cos(T_map_robot[2]), np.sin(T_map_robot[2])])
+        cells = grid.world_to_cell(np.vstack([T_map_robot[:2], ahead_xy]))
+        inside = grid.in_bounds(cells)
+        return bool(grid.narrow[cells[inside, 0], cells[inside, 1]].any())
 
     def _needs_replan(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
         if self.path_xy is None or self._path_grid is not grid:

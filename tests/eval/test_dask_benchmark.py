@@ -22,7 +22,8 @@ from gnt_slam.eval.dask_task import pack_folder, unpack_folder, write_world
 from gnt_slam.world import load_world
 
 REPO = Path(__file__).resolve().parents[2]
-WALL_CLOCK = ("wall_time_s", "timing_ms.")  # fields that measure the machine, not the run
+WALL_CLOCK = ("wall_time_s", "timing_ms.", "step_time_ms.", "real_time_factor", "peak_rss_mib")
+# fields that measure the machine, not the run
 START_TIMEOUT_S = 60.0
 BROKEN_WORLD = "boundary: [[0, 0], [1, 0]]\n"  # loads on the worker, then fails: a failed run
 

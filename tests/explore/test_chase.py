@@ -22,8 +22,8 @@ def policy(**kw):
 
 def test_utility_prefers_more_unseen_area_per_metre():
     near_small, far_big = cand(1, [2, 0], area=1.0), cand(2, [5, 0], area=10.0)
-    assert policy().choose([near_small, far_big], None, ROBOT).gap_id == 2  # 10/6 > 1/3
-    assert policy(utility=False).choose([near_small, far_big], None, ROBOT).gap_id == 1
+    assert policy(utility=True).choose([near_small, far_big], None, ROBOT).gap_id == 2  # 10/6
+    assert policy(utility=False).choose([near_small, far_big], None, ROBOT).gap_id == 1  # > 1/3
 
 
 def test_unreachable_candidates_are_never_chosen():
