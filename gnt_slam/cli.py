@@ -53,6 +53,12 @@ def explore(
     out: Annotated[Path, typer.Option(help="Run folder to write.")] = Path("runs/explore"),
     max_steps: Annotated[int | None, typer.Option(help="Step cap (overrides config).")] = None,
     gif: Annotated[bool, typer.Option("--gif", help="Also write exploration.gif.")] = False,
+    return_home: Annotated[
+        bool, typer.Option("--return-home", help="Drive back to the start when done.")
+    ] = False,
+    max_path_m: Annotated[
+        float | None, typer.Option(help="Stop at this path length [m] (by odometry).")
+    ] = None,
 ) -> None:
     """Explore a world with a strategy and a mapper; write a run folder."""
     pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
@@ -61,6 +67,7 @@ def explore(
     metrics = run_explore(
         world=world, strategy=strategy, mapping=mapping, seed=seed, config_path=config,
         out_dir=out, max_steps=max_steps, gif=gif, progress=True,
+        return_home=return_home or None, max_path_m=max_path_m,
     )
     typer.echo(
         f"{metrics['terminated']}: coverage {metrics['coverage']:.3f}, "

@@ -218,7 +218,9 @@ class FrontierConfig(_Section):
 
 
 class ExploreConfig(_Section):
-    max_steps: int = Field(3000, ge=1)
+    max_steps: int = Field(8000, ge=1)  # a safety cap: runs end by the completion test
+    return_home: bool = False  # drive back to the start when exploration ends
+    max_path_m: float | None = Field(None, gt=0.0)  # stop at this odometry path [m] ("budget")
     strategy: str = Field("gnt", pattern="^(gnt|frontier)$")
     mapping: str = Field("slam", pattern="^(slam|odometry|ground-truth)$")
     round_covariance: bool = False  # ablation: Gamma replaced by a fixed round covariance

@@ -86,6 +86,10 @@ class Mission:
         self._nav_status = NavStatus.IDLE
         self._obs = self.sim.reset()
         self._last_command = (0.0, 0.0)
+        self.odometry_path_m = 0.0  # distance the robot's own odometry says it drove
+        self.exploration_path_m: float | None = None  # true path when exploration ended
+        self.return_home_path_m = 0.0
+        self.returned_home = False
         self._step_ms: dict[str, float] = defaultdict(float)
         robot = config.sim.robot
         self._spin_steps = (
@@ -110,10 +114,17 @@ class Mission:
 
     def step(self) -> Decision:
         """One control step: sense and map, track gaps, decide, act; returns the decision."""
+        return self._step_with(None)
+
+    def _step_with(self, fixed: Decision | None) -> Decision:
+        """One control step; ``fixed`` replaces the strategy's decision (driving home)."""
         obs, k = self._obs, self.state.step
         T_map_robot = self._map(obs)
         gaps, events = self._track_gaps(k, T_map_robot)
-        if k < self._spin_steps:  # a first look around: the laser sees 180 degrees
+        if fixed is not None:
+            decision = fixed
+            command = self._navigate(T_map_robot, decision)
+        elif k < self._spin_steps:  # a first look around: the laser sees 180 degrees
             decision, command = Decision(None, target="look around"), self._look_around
         else:
             decision = self._decide(k, T_map_robot, gaps, events)
@@ -123,6 +134,8 @@ class Mission:
         with self._timed("sim"):
             self._obs = self.sim.step(*command)
         self._last_command = command
+        odom_step_xy = self._obs.T_odom_robot[:2] - obs.T_odom_robot[:2]
+        self.odometry_path_m += float(np.hypot(*odom_step_xy))
         self._flush_timing()
         self.state.step += 1
         return decision
@@ -222,7 +235,9 @@ class Mission:
         )
 
     def run(self, max_steps: int, on_step=None) -> str:
-        """Run until the strategy is done, the step cap, a stuck robot, or Ctrl-C."""
+        """Run until the strategy is done, the step cap, the path budget (judged from the
+        robot's own odometry), a stuck robot, or Ctrl-C; then drive home if asked."""
+        budget_m = self.config.explore.max_path_m
         try:
             while self.state.step < max_steps:
                 decision = self.step()
@@ -231,12 +246,35 @@ class Mission:
                 if decision.done:
                     self.state.terminated = "complete" if decision.complete else "stuck"
                     break
+                if budget_m is not None and self.odometry_path_m >= budget_m:
+                    self.state.terminated = "budget"
+                    break
             else:
                 self.state.terminated = "max_steps"
+            if self.config.explore.return_home and self.state.terminated in ("complete", "budget"):
+                self._return_home(max_steps, on_step)
         except KeyboardInterrupt:
             log.warning("interrupted at step %d", self.state.step)
             self.state.terminated = "interrupted"
         return self.state.terminated
+
+    def _return_home(self, max_steps: int, on_step=None) -> None:
+        """Drive back to where the map began (explore_lite users' return_to_init). The path
+        driven home is counted apart (``return_home_path_m``), not in the exploration's."""
+        self.exploration_path_m = self.sim.path_length_m
+        home = Decision(self.recorder.steps[0].T_map_robot[:2].copy(), target="return home")
+        self.nav.cancel()
+        self._nav_status = NavStatus.IDLE
+        while self.state.step < max_steps:
+            self._step_with(home)
+            if on_step is not None:
+                on_step(self)
+            if self._nav_status == NavStatus.REACHED:
+                self.returned_home = True
+                break
+            if self._nav_status in (NavStatus.UNREACHABLE, NavStatus.STUCK):
+                break
+        self.return_home_path_m = self.sim.path_length_m - self.exploration_path_m
 
     def timing_summary_ms(self) -> dict[str, dict[str, float]]:
         """Per stage (and the whole step): mean, median and p95 [ms per step]. A median alone

@@ -31,7 +31,8 @@ STORY_EVERY_STEPS = 25  # snapshot spacing otherwise (for the four moments of fi
 
 def resolve_config(
     config_path: Path | None, strategy: str | None = None, mapping: str | None = None,
-    seed: int | None = None, max_steps: int | None = None,
+    seed: int | None = None, max_steps: int | None = None, return_home: bool | None = None,
+    max_path_m: float | None = None,
 ) -> GntSlamConfig:
     """The config file (or defaults) with the command-line choices that were given applied
     and validated; a saved ``config.yaml`` re-run with ``--config`` reproduces its run."""
@@ -39,6 +40,7 @@ def resolve_config(
     overrides = [
         (config, "seed", seed), (config.explore, "strategy", strategy),
         (config.explore, "mapping", mapping), (config.explore, "max_steps", max_steps),
+        (config.explore, "return_home", return_home), (config.explore, "max_path_m", max_path_m),
     ]
     try:
         for section, field, value in overrides:
@@ -80,6 +82,8 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
     tree = getattr(mission.strategy, "tree", None)
     timing = mission.timing_summary_ms()
     to_95 = mission.path_length_to(0.95)
+    exploration_m = (mission.exploration_path_m if mission.exploration_path_m is not None
+                     else mission.sim.path_length_m)
     return {
         "world": world.name,
         "strategy": cfg.explore.strategy,
@@ -104,7 +108,9 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "frontier_fallback_steps": getattr(mission.strategy, "frontier_fallback_steps", 0),
         "gnt_unresolved_leaves": getattr(mission.strategy, "unresolved_leaves", 0),
         "leaves_closed_by": dict(getattr(mission.strategy, "leaves_closed_by", {})),
-        "finish_overhead": finish_overhead(mission.sim.path_length_m, to_95),
+        "finish_overhead": finish_overhead(exploration_m, to_95),
+        "return_home_path_m": round(mission.return_home_path_m, 3),
+        "returned_home": mission.returned_home,
         "gap_events": {
             k: mission.state.gap_events.get(k, 0) for k in ("appear", "disappear", "split", "merge")
         },
@@ -155,10 +161,13 @@ def run_explore(
     gif: bool = False,
     progress: bool = False,
     config: GntSlamConfig | None = None,
+    return_home: bool | None = None,
+    max_path_m: float | None = None,
 ) -> dict:
     """Explore ``world`` and write the run folder ``out_dir``; returns metrics.json's content."""
     if config is None:
-        config = resolve_config(config_path, strategy, mapping, seed, max_steps)
+        config = resolve_config(config_path, strategy, mapping, seed, max_steps, return_home,
+                                max_path_m)
     world_obj = load_world(world)
     recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else STORY_EVERY_STEPS)
     mission = Mission(world_obj, config, recorder)

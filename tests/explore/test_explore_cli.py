@@ -148,3 +148,17 @@ def test_same_seed_gives_the_same_run(tmp_path):
         subprocess.run(cmd, check=True, env=env, capture_output=True)
     for f in ("trajectory_gt.tum", "trajectory_est.tum", "pose_graph.g2o"):
         assert (tmp_path / "a" / f).read_bytes() == (tmp_path / "b" / f).read_bytes(), f
+
+
+def test_path_budget_and_return_home(tmp_path):
+    """--max-path-m stops the run by its own odometry ("budget"); --return-home then drives
+    back to the start, counted apart from the exploration path."""
+    metrics = run_explore(world="rooms", strategy="frontier", seed=0, out_dir=tmp_path / "r",
+                          max_steps=800, max_path_m=6.0, return_home=True)
+    assert metrics["terminated"] == "budget"
+    explore_m = metrics["path_length_m"] - metrics["return_home_path_m"]
+    assert 5.0 < explore_m < 7.5  # odometry and the true path differ by a few per cent
+    assert metrics["returned_home"] and metrics["return_home_path_m"] > 1.0
+    _, gt = read_tum(tmp_path / "r" / "trajectory_gt.tum")
+    end_xy, start_xy = gt[-1, :2], gt[0, :2]
+    assert np.hypot(*(end_xy - start_xy)) < 0.6  # back at the start (goal tolerance + SLAM)
