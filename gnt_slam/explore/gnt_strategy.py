@@ -267,14 +267,9 @@ class GntStrategy:
         gaps = {g.id: g for g in ctx.gaps}
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
-        on_fallback = self._fallback_goal is not None and ctx.nav_status not in (
-            NavStatus.REACHED, *_FAILED)
-        if (self.chase.target is None or ctx.events) and not on_fallback:  # 3: on tree events
+        if self.chase.target is None or ctx.events:  # 3: re-planned on tree events
             self._choose(ctx, gaps)
-        if on_fallback and self.chase.target is None:  # 4: a fallback goal is driven to the end
-            self.frontier_fallback_steps += 1
-            return Decision(self._fallback_goal, target="frontier fallback")
-        if self.chase.target is None:
+        if self.chase.target is None:  # 4
             if self.tree.applies < self.config.warmup_steps:
                 return Decision(None, target="waiting for gaps")
             return self._fallback(ctx)
