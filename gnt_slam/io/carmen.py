@@ -16,6 +16,8 @@ by default -pi/2 and pi (configurable per log).
 
 from __future__ import annotations
 
+import bz2
+import gzip
 import logging
 import math
 from dataclasses import dataclass, field
@@ -111,6 +113,13 @@ def _parse_odom(tok: list[str]) -> tuple[float, np.ndarray]:
     return float(v[6]), v[0:3].copy()
 
 
+def _read_text(path: Path) -> str:
+    """The log's text; ``.gz`` and ``.bz2`` are decompressed on the fly."""
+    opener = {".gz": gzip.open, ".bz2": bz2.open}.get(path.suffix, open)
+    with opener(path, "rt") as f:
+        return f.read()
+
+
 def read_carmen(path: str | Path, layout: LaserLayout | None = None,
                 max_scans: int | None = None) -> CarmenLog:
     """Parse a CARMEN log; a malformed FLASER/ROBOTLASER1/ODOM line raises LogFormatError with
@@ -118,7 +127,7 @@ def read_carmen(path: str | Path, layout: LaserLayout | None = None,
     path = Path(path)
     layout = layout or LaserLayout()
     try:
-        text = path.read_text()
+        text = _read_text(path)
     except OSError as err:
         raise LogFormatError(f"cannot read log ({err.strerror})", path) from None
     except UnicodeDecodeError:
