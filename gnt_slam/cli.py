@@ -94,21 +94,27 @@ def benchmark(
 
 @app.command()
 def slam(
-    log: Annotated[Path, typer.Option(help="CARMEN log (.clf).")],
+    log: Annotated[Path, typer.Option(help="CARMEN log (.clf, .clf.gz, .clf.bz2).")],
     out: Annotated[Path, typer.Option(help="Output folder.")] = Path("runs/slam"),
     config: Annotated[Path | None, typer.Option(help="YAML config.")] = None,
     max_scans: Annotated[int | None, typer.Option(help="Process only the first N scans.")] = None,
+    relations: Annotated[
+        Path | None, typer.Option(help="Ground-truth relations (Kümmerle et al. 2009).")
+    ] = None,
 ) -> None:
     """SLAM on a real CARMEN laser log; write trajectories, pose graph, maps and figures."""
     pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
     from gnt_slam.eval.log_slam import run_log_slam
 
-    metrics = run_log_slam(log, out, config_path=config, max_scans=max_scans, progress=True)
+    metrics = run_log_slam(log, out, config_path=config, max_scans=max_scans, progress=True,
+                           relations_path=relations)
     typer.echo(
         f"{metrics['scans']} scans, {metrics['keyframes']} keyframes, "
         f"{metrics['loop_closures_accepted']} loop closures, "
         f"{metrics['wall_time_s']:.1f} s -> {out}"
     )
+    if relations is not None:
+        typer.echo(f"mean translational relation error {metrics['relation_trans_mean_m']:.3f} m")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -64,55 +64,128 @@ class SimConfig(_Section):
 # --- robot side ----------------------------------------------------------------------------
 
 
-class SlamConfig(_Section):
-    keyframe_distance_m: float = Field(0.4, gt=0.0)
-    keyframe_rotation_rad: float = Field(0.3, gt=0.0)
-    voxel_size_m: float = Field(0.05, gt=0.0)
-    icp_max_correspondence_m: float = Field(0.5, gt=0.0)
-    icp_max_iterations: int = Field(50, ge=1)
-    icp_min_fitness: float = Field(0.5, ge=0.0, le=1.0)
-    icp_max_rmse_m: float = Field(0.15, gt=0.0)
-    prior_sigma_xy_m: float = Field(0.01, gt=0.0)
-    prior_sigma_theta_rad: float = Field(0.01, gt=0.0)
-    # odometry factor: the four-alpha model (OdometryNoiseConfig) applied to the keyframe
-    # increment [rot std = a1 |rot| + a2 trans; trans std = a3 trans + a4 (|rot1| + |rot2|)]
-    odom_alpha1: float = Field(0.05, ge=0.0)  # [rad/rad]
-    odom_alpha2: float = Field(0.02, ge=0.0)  # [rad/m]
-    odom_alpha3: float = Field(0.05, ge=0.0)  # [m/m]
-    odom_alpha4: float = Field(0.01, ge=0.0)  # [m/rad]
-    odom_sigma_floor_xy_m: float = Field(0.005, gt=0.0)
-    odom_sigma_floor_theta_rad: float = Field(0.002, gt=0.0)
-    loop_search_radius_m: float = Field(3.0, gt=0.0)  # std of the candidate gate (loop_closure.py)
-    loop_exclude_recent: int = Field(15, ge=1)
-    loop_min_fitness: float = Field(0.6, ge=0.0, le=1.0)
-    loop_max_rmse_m: float = Field(0.06, gt=0.0)
-    loop_min_overlap: float = Field(0.3, ge=0.0, le=1.0)
-    loop_robust_kernel: str = Field("cauchy", pattern="^(huber|cauchy)$")
-    loop_robust_k: float = Field(1.0, gt=0.0)
-    # --- added by the SLAM helper (issue 3) ---
-    icp_normal_neighbours: int = Field(10, ge=3)  # k of the in-plane PCA normals
-    icp_sigma_floor_m: float = Field(0.01, gt=0.0)  # floor of the residual std s
-    icp_covariance_inflation: float = Field(20.0, ge=1.0)  # correlated-residual factor
-    icp_min_sigma_xy_m: float = Field(0.01, gt=0.0)  # added in quadrature: unmodelled
-    icp_min_sigma_theta_rad: float = Field(0.005, gt=0.0)  # errors (timing, beams)
-    # degeneracy (a featureless corridor): translation eigenvalue of J^T J / N below this -> the
-    # ICP estimate keeps the seed along that direction and gets icp_degenerate_sigma_m there
-    icp_degeneracy_eigenvalue: float = Field(0.04, ge=0.0)
-    icp_degenerate_sigma_m: float = Field(10.0, gt=0.0)
+class IcpConfig(_Section):
+    """Point-to-plane ICP (slam/icp.py) and its data-driven covariance (Censi, ICRA 2007)."""
+
+    max_correspondence_m: float = Field(0.5, gt=0.0)  # last (strict) correspondence distance [m]
+    coarse_correspondence_m: float = Field(1.0, gt=0.0)  # first stage of the front end [m]
+    max_iterations: int = Field(50, ge=1)  # per stage
+    min_fitness: float = Field(0.5, ge=0.0, le=1.0)  # fraction of source points matched
+    max_rmse_m: float = Field(0.15, gt=0.0)  # RMS point-to-plane residual [m]
+    normal_neighbours: int = Field(10, ge=3)  # k of the in-plane PCA normals
+    sigma_floor_m: float = Field(0.01, gt=0.0)  # floor of the residual std s [m]
+    covariance_inflation: float = Field(20.0, ge=1.0)  # correlated-residual factor [-]
+    min_sigma_xy_m: float = Field(0.01, gt=0.0)  # added in quadrature to the edge: unmodelled
+    min_sigma_theta_rad: float = Field(0.005, gt=0.0)  # errors (timing, beam layout) [m, rad]
+    # degeneracy (Zhang et al., ICRA 2016): translation eigenvalue of J^T J / N below this -> the
+    # estimate keeps the seed along that direction and gets degenerate_sigma_m there [-, m]
+    degeneracy_eigenvalue: float = Field(0.04, ge=0.0)
+    degenerate_sigma_m: float = Field(10.0, gt=0.0)
+
+
+class FrontEndConfig(_Section):
+    """Keyframing, scan-to-submap registration and the keyframe point map."""
+
+    keyframe_distance_m: float = Field(0.4, gt=0.0)  # travel that makes a new keyframe [m]
+    keyframe_rotation_rad: float = Field(0.3, gt=0.0)  # ... or this rotation [rad]
+    voxel_size_m: float = Field(0.05, gt=0.0)  # keyframe scans and the map are voxelised [m]
     submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
-    loop_max_candidates: int = Field(2, ge=1)  # ICP-verify at most this many per keyframe
-    loop_submap_half_width: int = Field(2, ge=0)  # candidate submap: keyframes j-w .. j+w
-    loop_gate_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate of the correction
-    loop_overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test
-    loop_correspondence_m: float = Field(2.0, gt=0.0)  # first (coarsest) loop ICP distance
-    loop_icp_stages: int = Field(4, ge=1)  # coarse-to-fine stages, distance halved each
-    icp_coarse_correspondence_m: float = Field(1.0, gt=0.0)  # front end: first stage
-    loop_cooldown_keyframes: int = Field(3, ge=0)  # keyframes between loop searches after one
-    log_grid_range_m: float = Field(30.0, gt=0.0)  # occupancy ray length for real logs
-    # real logs: odometry alphas x this (a real Pioneer's wheel odometry is noisier than the
-    # simulator's default four-alpha model; measured gate statistics on mit-csail.clf)
-    log_odom_alpha_scale: float = Field(3.0, gt=0.0)
+    icp: IcpConfig = IcpConfig()
+
+
+class OdometryConfig(_Section):
+    """Odometry factor: the four-alpha model (Thrun et al., Probabilistic Robotics, Table 5.6)
+    on the keyframe increment, rot std = a1 |rot| + a2 trans, trans std = a3 trans +
+    a4 (|rot1| + |rot2|), times a scale s estimated from the data (slam/odometry_noise.py)."""
+
+    alpha1: float = Field(0.05, ge=0.0)  # rotation noise from rotation [rad/rad]
+    alpha2: float = Field(0.02, ge=0.0)  # rotation noise from translation [rad/m]
+    alpha3: float = Field(0.05, ge=0.0)  # translation noise from translation [m/m]
+    alpha4: float = Field(0.01, ge=0.0)  # translation noise from rotation [m/rad]
+    sigma_floor_xy_m: float = Field(0.005, gt=0.0)  # [m]
+    sigma_floor_theta_rad: float = Field(0.002, gt=0.0)  # [rad]
+    # s from the accepted ICP increments: s^2 = median(d^T Sigma^-1 d) / chi2.ppf(0.5, 3)
+    estimate_scale: bool = True
+    scale_min_samples: int = Field(20, ge=3)  # increments before the estimate is used
+    scale_window: int = Field(200, ge=3)  # the estimate uses the latest N increments
+    scale_bounds: tuple[float, float] = (0.5, 20.0)  # s is clipped to this range [-]
+    initial_scale: float = Field(1.0, gt=0.0)  # s before enough samples [-]
+
+
+class LoopClosureConfig(_Section):
+    """Place recognition, correlative verification and pairwise consistency (loop_closure.py)."""
+
+    # candidates: keyframes older than exclude_recent, searched every search_every keyframes
+    exclude_recent: int = Field(30, ge=1)  # [keyframes]
+    search_every: int = Field(2, ge=1)  # [keyframes]
+    max_candidates: int = Field(2, ge=1)  # verified per search
+    # position window r = window_base_m + window_growth * distance since the last closure
+    window_base_m: float = Field(3.0, gt=0.0)  # [m]
+    window_growth: float = Field(0.1, ge=0.0)  # [m per m travelled]
+    # Scan Context descriptor (Kim & Kim, IROS 2018) of the local map of the last keyframes
+    descriptor_keyframes: int = Field(10, ge=1)  # keyframes in the descriptor's local map
+    descriptor_rings: int = Field(20, ge=2)
+    descriptor_sectors: int = Field(60, ge=4)
+    descriptor_radius_m: float = Field(10.0, gt=0.0)  # [m]
+    descriptor_neighbours: int = Field(5, ge=1)  # ring-key kd-tree neighbours
+    max_descriptor_distance: float = Field(0.5, gt=0.0, le=1.0)  # 1 - cosine similarity [-]
+    # correlative scan matcher (Olson ICRA 2009; Hess et al. ICRA 2016) on the candidate submap
+    submap_half_width: int = Field(10, ge=0)  # target: keyframes i-w .. i+w
+    submap_radius_m: float = Field(15.0, gt=0.0)  # target points within this of keyframe i [m]
+    csm_resolution_m: float = Field(0.05, gt=0.0)  # likelihood grid cell [m]
+    csm_sigma_m: float = Field(0.1, gt=0.0)  # likelihood exp(-d^2 / 2 sigma^2) [m]
+    csm_coarse_cells: int = Field(8, ge=2)  # branch-and-bound block: k x k fine cells
+    csm_max_blocks: int = Field(1024, ge=1)  # blocks expanded at most (highest bounds first)
+    csm_window_xy_m: float = Field(3.0, gt=0.0)  # translation half-window [m]
+    csm_window_theta_rad: float = Field(0.35, gt=0.0)  # rotation half-window [rad] (20 deg)
+    csm_theta_step_rad: float = Field(0.00873, gt=0.0)  # rotation step [rad] (0.5 deg)
+    csm_query_voxel_m: float = Field(0.15, gt=0.0)  # query points thinned to this [m]
+    csm_max_points: int = Field(150, ge=10)  # ... and to at most this many (even stride)
+    csm_min_score: float = Field(0.5, ge=0.0, le=1.0)  # mean likelihood of the query points
+    # ICP refinement and acceptance
+    correspondence_m: float = Field(0.5, gt=0.0)  # first loop ICP distance [m] (halved per stage)
+    icp_stages: int = Field(3, ge=1)
+    min_fitness: float = Field(0.6, ge=0.0, le=1.0)
+    max_rmse_m: float = Field(0.06, gt=0.0)  # [m]
+    min_overlap: float = Field(0.3, ge=0.0, le=1.0)
+    overlap_radius_m: float = Field(0.1, gt=0.0)  # partner radius of the overlap test [m]
+    # pairwise consistency (Mangelson et al., "Pairwise consistency maximization", ICRA 2018)
+    consistency_probability: float = Field(0.99, gt=0.0, lt=1.0)  # chi2 gate (3 dof)
+    consistency_max_gap: int = Field(60, ge=1)  # closures compared if j's differ this little
+    chain_sigma_xy_m2_per_m: float = Field(0.0004, gt=0.0)  # local chain var growth [m^2/m]
+    chain_sigma_theta_rad2_per_m: float = Field(0.0001, gt=0.0)  # [rad^2/m]
+
+
+class BackEndConfig(_Section):
+    """GTSAM iSAM2 with robust loop factors; batch GNC after a large correction."""
+
+    prior_sigma_xy_m: float = Field(0.01, gt=0.0)  # [m]
+    prior_sigma_theta_rad: float = Field(0.01, gt=0.0)  # [rad]
+    robust_kernel: str = Field("cauchy", pattern="^(huber|cauchy)$")  # on loop factors
+    # kernel width (whitened): sqrt(chi2.ppf(0.999, 3)) = 4.03, so a closure inside the
+    # 3-dof 99.9 % gate keeps most of its weight and only a residual beyond it is discounted
+    robust_k: float = Field(4.03, gt=0.0)
+    # a closure whose residual at the current estimate exceeds this triggers a batch
+    # re-optimisation of the whole graph (pose_graph.batch_reoptimise) [m]
+    batch_correction_m: float = Field(0.5, gt=0.0)
+    outlier_probability: float = Field(0.999, gt=0.0, lt=1.0)  # chi2 gate (3 dof) of loops
+
+
+class RealLogConfig(_Section):
+    """What only real logs need (eval/log_slam.py, io/carmen.py)."""
+
+    grid_range_m: float = Field(30.0, gt=0.0)  # occupancy ray length [m]
+
+
+class SlamConfig(_Section):
+    """Pose-graph SLAM, by role: front end, odometry, loop closure, back end, real logs."""
+
+    front_end: FrontEndConfig = FrontEndConfig()
+    odometry: OdometryConfig = OdometryConfig()
+    loop_closure: LoopClosureConfig = LoopClosureConfig()
+    back_end: BackEndConfig = BackEndConfig()
+    real_log: RealLogConfig = RealLogConfig()
 
 
 class GapConfig(_Section):

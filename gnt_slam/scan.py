@@ -24,6 +24,7 @@ class LaserScan:
     angles_rad: np.ndarray
     max_range_m: float
     stamp_s: float = 0.0
+    laser_offset_x_m: float = 0.0  # the laser sits this far ahead of the robot origin
 
     def valid_mask(self) -> np.ndarray:
         """Beams with a real return: finite, positive and short of max range."""
@@ -34,4 +35,6 @@ class LaserScan:
     def points_robot_xy(self) -> np.ndarray:
         """(N, 2) endpoints of the valid beams in the robot frame (NaN/max-range dropped)."""
         m = self.valid_mask()
-        return polar_to_xy(self.ranges_m[m], self.angles_rad[m])
+        points = polar_to_xy(self.ranges_m[m], self.angles_rad[m])
+        points[:, 0] += self.laser_offset_x_m
+        return points

@@ -3,7 +3,9 @@
 Writes, atomically (a temporary sibling folder renamed into place):
 trajectory_est.tum / trajectory_odom.tum (one row per laser scan, stamped with the log's
 ipc_timestamp), pose_graph.g2o, map.ply, map.pgm + map.yaml, metrics.json, config.yaml and
-figures/map.png (odometry map and SLAM map side by side, plus the pose graph).
+figures/map.png (odometry map and SLAM map side by side, plus the pose graph); with a
+relations file also relations.json (the Kümmerle et al. 2009 metric of the SLAM trajectory and of
+odometry alone, gnt_slam/eval/relations.py) and figures/relations.png (error along the log).
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from gnt_slam.config import GntSlamConfig, SlamConfig, load_config, save_config
+from gnt_slam.config import GntSlamConfig, load_config, save_config
+from gnt_slam.eval.relations import RelationErrors, read_relations, relation_errors
 from gnt_slam.io.carmen import LaserLayout, read_carmen
 from gnt_slam.io.g2o import write_g2o
 from gnt_slam.io.map_server import write_map_server
@@ -25,7 +28,7 @@ from gnt_slam.io.tum import write_tum
 from gnt_slam.planning.occupancy import OccupancyGrid
 from gnt_slam.slam.mappers import KeyframeMapperBase, OdometryMapper
 from gnt_slam.slam.slam_mapper import SlamMapper
-from gnt_slam.viz.slam import save_map_comparison
+from gnt_slam.viz.slam import save_map_comparison, save_relation_errors
 
 log = logging.getLogger(__name__)
 
@@ -46,19 +49,12 @@ def per_scan_poses(mapper: KeyframeMapperBase, odom_poses: np.ndarray,
     return np.column_stack([x, y, theta])
 
 
-def log_slam_config(slam: SlamConfig) -> SlamConfig:
-    """The SLAM section for a real log: odometry alphas scaled by ``log_odom_alpha_scale``."""
-    k = slam.log_odom_alpha_scale
-    return slam.model_copy(update={f"odom_alpha{n}": getattr(slam, f"odom_alpha{n}") * k
-                                   for n in range(1, 5)})
-
-
 def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = None,
                 progress: bool = True, layout: LaserLayout | None = None) -> dict:
     """Run the SLAM and the odometry-only mapper over a log; returns the run's products."""
     carmen = read_carmen(log_path, layout, max_scans=max_scans)
     max_range_m = carmen.scans[0].scan.max_range_m
-    slam_cfg = log_slam_config(config.slam)
+    slam_cfg = config.slam
     slam = SlamMapper(slam_cfg, max_range_m)
     odom = OdometryMapper(slam_cfg, max_range_m)
     kf_of_scan = np.zeros(len(carmen.scans), dtype=int)
@@ -81,7 +77,7 @@ def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict
     write_g2o(folder / "pose_graph.g2o", slam.keyframes, slam.edges)
     write_ply(folder / "map.ply", slam.point_map.points_xy)
     grid = OccupancyGrid.from_keyframes(slam.keyframes, config.planning,
-                                        min(slam.max_range_m, config.slam.log_grid_range_m),
+                                        min(slam.max_range_m, config.slam.real_log.grid_range_m),
                                         config.sim.robot.radius_m)
     write_map_server(folder / "map", *grid.to_map_server())
     save_config(config, folder / "config.yaml")
@@ -92,13 +88,25 @@ def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict
     write_json(folder / "metrics.json", metrics)
 
 
-def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=True) -> dict:
+def relation_report(run: dict, relations_path: Path) -> tuple[dict, RelationErrors]:
+    """relations.json content for the SLAM and the odometry trajectories of a run."""
+    relations = read_relations(relations_path)
+    slam = relation_errors(run["stamps_s"], run["est_poses"], relations)
+    odom = relation_errors(run["stamps_s"], run["odom_poses"], relations)
+    return {"relations": str(relations_path), "slam": slam.summary(),
+            "odometry": odom.summary()}, slam
+
+
+def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=True,
+                 relations_path=None) -> dict:
     """SLAM over a CARMEN log and write the output folder; returns metrics.json's content."""
     t0 = time.perf_counter()
     config = load_config(config_path)
     run = process_log(Path(log_path), config, max_scans=max_scans, progress=progress)
     slam = run["slam"]
-    timing = {k: round(float(np.median(v)), 3) for k, v in slam.stats.timing_ms.items() if v}
+    process_s = time.perf_counter() - t0
+    timing = {k: {"mean": round(float(np.mean(v)), 3), "p95": round(float(np.percentile(v, 95)), 3)}
+              for k, v in slam.stats.timing_ms.items() if v}
     metrics = {
         "log": str(log_path),
         "scans": len(run["carmen"].scans),
@@ -108,11 +116,21 @@ def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=T
         "icp_fallbacks": slam.stats.icp_fallbacks,
         "map_rebuilds": slam.stats.map_rebuilds,
         "map_points": len(slam.point_map),
-        "timing_ms_median": timing,
+        "odometry_noise_scale": round(float(slam.odometry_noise.scale), 3),
+        "timing_ms": timing,
+        "process_time_s": round(process_s, 2),
+        "log_duration_s": round(float(np.ptp(run["stamps_s"])), 2),
     }
+    report = None
+    if relations_path is not None:
+        report, errors = relation_report(run, Path(relations_path))
+        metrics["relation_trans_mean_m"] = round(report["slam"]["trans_mean_m"], 4)
     with atomic_folder(out_dir) as folder:
         metrics["wall_time_s"] = 0.0
         _write_outputs(folder, run, config, metrics)
+        if report is not None:
+            write_json(folder / "relations.json", report)
+            save_relation_errors(folder / "figures" / "relations.png", errors)
         metrics["wall_time_s"] = round(time.perf_counter() - t0, 2)
         write_json(folder / "metrics.json", metrics)
     log.info("log SLAM done in %.1f s", metrics["wall_time_s"])

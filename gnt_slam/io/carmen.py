@@ -10,8 +10,15 @@ Lines starting with ``#`` and other message types (PARAM, SYNC, RAWLASER...) are
 
 Each scan carries the odometry pose of the laser at its time: FLASER's ``odom_*`` fields (the
 laser sits at the robot origin in FLASER logs), ROBOTLASER1's ``laser_*`` pose (odometry frame).
-FLASER has no angular layout of its own: beam i points at ``start_angle + i * fov / (n - 1)``,
-by default -pi/2 and pi (configurable per log).
+FLASER has no angular layout of its own: beam i points at ``start_angle + i * step``, by
+default start -pi/2 over pi, with step = fov / (n - 1) for an odd beam count (181, 361: both
+ends measured) and fov / n for an even one (180, 360: the last beam dropped), the convention of
+CARMEN's and GMapping's log readers.
+
+Real readings: NaN, +-inf and 0 are "no return" and become ``max_range_m`` (they still clear free
+space in the occupancy grid, and never become map points); a negative range is malformed.
+``PARAM robot_frontlaser_offset`` (the laser's x in the robot frame) and
+``PARAM robot_front_laser_max`` (its no-return range) apply to the FLASER lines after them.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ import bz2
 import gzip
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,9 +45,11 @@ class LaserLayout:
     fov_rad: float = math.pi
     start_angle_rad: float = -math.pi / 2
     max_range_m: float = 81.9  # readings at or beyond this are "no return" (81.91 in SICK logs)
+    laser_offset_x_m: float = 0.0  # laser position ahead of the robot origin
 
     def angles(self, n: int) -> np.ndarray:
-        return self.start_angle_rad + np.arange(n) * (self.fov_rad / max(n - 1, 1))
+        step = self.fov_rad / max(n - 1, 1) if n % 2 else self.fov_rad / n
+        return self.start_angle_rad + np.arange(n) * step
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,14 @@ class CarmenLog:
         return np.array([s.T_odom_robot for s in self.scans]).reshape(-1, 3)
 
 
+def _ranges(tok: list[str], a: int, b: int, max_range_m: float) -> np.ndarray:
+    """Beam ranges; NaN, inf and 0 become the no-return value ``max_range_m``."""
+    r = _floats(tok, a, b)
+    if np.any(r < 0.0):
+        raise ValueError("negative range reading")
+    return np.where(np.isfinite(r) & (r > 0.0), r, max_range_m)
+
+
 def _floats(tok: list[str], a: int, b: int, finite: bool = False) -> np.ndarray:
     if b > len(tok):
         raise ValueError(f"expected at least {b} fields, found {len(tok)}")
@@ -86,16 +103,18 @@ def _count(token: str, what: str) -> int:
 
 def _parse_flaser(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
     n = _count(tok[1], "beam count")
-    ranges_m = _floats(tok, 2, 2 + n)
+    ranges_m = _ranges(tok, 2, 2 + n, layout.max_range_m)
     rest = _floats(tok, 2 + n, 2 + n + 7, finite=True)  # x y theta odom_x y theta ipc_timestamp
-    scan = LaserScan(ranges_m, layout.angles(n), layout.max_range_m, float(rest[6]))
+    scan = LaserScan(ranges_m, layout.angles(n), layout.max_range_m, float(rest[6]),
+                     layout.laser_offset_x_m)
     return LogScan(scan, rest[3:6].copy(), line)
 
 
 def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
     start, fov, _res, max_range = (float(v) for v in tok[2:6])
     n = _count(tok[8], "beam count")
-    ranges_m = _floats(tok, 9, 9 + n)
+    max_range_m = min(max_range, layout.max_range_m) if max_range > 0 else layout.max_range_m
+    ranges_m = _ranges(tok, 9, 9 + n, max_range_m)
     m = int(tok[9 + n])
     if m < 0:
         raise ValueError(f"remission count must not be negative, got {m}")
@@ -103,7 +122,6 @@ def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogSca
     # laser pose, robot pose, tv rv fwd side turn, ipc_timestamp
     rest = _floats(tok, k, k + 12, finite=True)
     angles = start + np.arange(n) * (fov / max(n - 1, 1))
-    max_range_m = min(max_range, layout.max_range_m) if max_range > 0 else layout.max_range_m
     scan = LaserScan(ranges_m, angles, max_range_m, float(rest[11]))
     return LogScan(scan, rest[0:3].copy(), line)
 
@@ -111,6 +129,11 @@ def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogSca
 def _parse_odom(tok: list[str]) -> tuple[float, np.ndarray]:
     v = _floats(tok, 1, 8, finite=True)
     return float(v[6]), v[0:3].copy()
+
+
+# PARAM lines that change the FLASER layout of the lines after them
+_LAYOUT_PARAMS = {"robot_frontlaser_offset": "laser_offset_x_m",
+                  "robot_front_laser_max": "max_range_m"}
 
 
 def _read_text(path: Path) -> str:
@@ -144,6 +167,9 @@ def read_carmen(path: str | Path, layout: LaserLayout | None = None,
                 out.scans.append(parsers[kind](tok, layout, lineno))
             elif kind == "ODOM":
                 out.odometry.append(_parse_odom(tok))
+            elif kind == "PARAM" and len(tok) >= 3 and tok[1] in _LAYOUT_PARAMS:
+                layout = replace(layout, **{_LAYOUT_PARAMS[tok[1]]: float(tok[2])})
+                out.skipped[kind] = out.skipped.get(kind, 0) + 1
             else:
                 out.skipped[kind] = out.skipped.get(kind, 0) + 1
         except (ValueError, IndexError) as err:

@@ -1,150 +1,199 @@
-"""Loop closure: candidate search around the current estimate, then strict ICP verification.
+"""Loop closure that does not trust the drifted estimate: find, verify, agree.
 
-Candidates are keyframes older than the recent ones whose estimated position passes a 2-dof
-chi-square gate around the current one, with covariance = the current pose's marginal position
-covariance (rotated into the map frame) + ``loop_search_radius_m``^2 I: the search radius acts as
-a standard deviation, so at p = 0.999 an isotropic gate reaches sqrt(13.8) = 3.7 radii when the
-pose is certain. Each candidate is verified by ICP of the
-current keyframe onto a small submap around the candidate, seeded with the relative estimate; it
-is accepted only if fitness, RMSE and the symmetric overlap pass their strict thresholds and the
-correction is consistent with the pose uncertainty (chi-square gate, 3 dof). Accepted closures
-enter the graph with a robust kernel (pose_graph.robust_kernel), so a false one that slips through
-(a symmetric corridor) is down-weighted rather than trusted.
+For keyframe j (every ``search_every`` keyframes):
+  1. describe: a Scan Context of the local map of the last keyframes (slam/scan_context.py);
+  2. candidates: the keyframes older than ``exclude_recent`` that (a) are nearest in ring key
+     anywhere in the map, or (b) lie within a position window around the estimate whose radius
+     grows with the distance travelled since the last accepted closure,
+     r = window_base_m + window_growth * d, because drift grows with d; both ranked by
+     descriptor distance, at most ``max_candidates``;
+  3. verify: the correlative scan matcher (slam/correlative.py) over +-csm_window_xy_m and
+     +-csm_window_theta_rad on the likelihood grid of the candidate's submap (keyframes
+     i-w .. i+w), then point-to-plane ICP from that pose for the final estimate and its
+     covariance from the data (slam/icp.py); accept on score, fitness, RMSE, overlap and a
+     non-degenerate match;
+  4. agree: a verified closure is only handed to the graph when it is pairwise consistent with
+     another verified closure (slam/consistency.py).
 """
 
 from __future__ import annotations
 
 import logging
+from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
 import numpy as np
-from scipy.stats import chi2
 
-from gnt_slam.config import SlamConfig
-from gnt_slam.geometry import between, rotation, wrap_angle
+from gnt_slam.config import IcpConfig, LoopClosureConfig
+from gnt_slam.geometry import between, wrap_angle
+from gnt_slam.slam.consistency import Closure, ConsistencyFilter
+from gnt_slam.slam.correlative import LikelihoodGrid, match
 from gnt_slam.slam.icp import IcpResult, overlap_fraction, register_planar
+from gnt_slam.slam.point_map import voxel_downsample
+from gnt_slam.slam.scan_context import PlaceIndex, PlaceMatch
 
 log = logging.getLogger(__name__)
 
+_GRID_CACHE_SIZE = 48  # likelihood grids of candidate submaps kept (a few MB each)
+
 
 class LoopVerdict(StrEnum):
-    ACCEPTED = "accepted"
+    VERIFIED = "verified"  # passed every check; waits for a consistent partner
+    LOW_SCORE = "low_score"  # correlative score too low: not the same place
     LOW_FITNESS = "low_fitness"
     HIGH_RMSE = "high_rmse"
     LOW_OVERLAP = "low_overlap"
     DEGENERATE = "degenerate"  # a direction unobservable (symmetric corridor): never trusted
-    INCONSISTENT = "inconsistent"  # correction outside the chi-square gate
-    ROTATION = "rotation"  # rotation correction inconsistent with the relative estimate
 
 
 @dataclass
 class LoopCheck:
-    """Outcome of verifying one candidate i (old) for keyframe j (current)."""
+    """Outcome of verifying candidate i (old) for keyframe j (current)."""
 
     i: int
     j: int
     verdict: LoopVerdict
-    result: IcpResult
-    overlap: float
-    mahalanobis2: float
+    score: float
+    result: IcpResult | None = None
+    overlap: float = 0.0
 
 
-def adjoint(T_a_b: np.ndarray) -> np.ndarray:
-    """SE(2) adjoint in GTSAM's Pose2 tangent order (x, y, theta): Exp(Ad_T xi) = T Exp(xi) T^-1."""
-    c, s = np.cos(T_a_b[2]), np.sin(T_a_b[2])
-    return np.array([[c, -s, T_a_b[1]], [s, c, -T_a_b[0]], [0.0, 0.0, 1.0]])
+# submap(indices, frame) -> points of those keyframes in the frame of keyframe ``frame``
+SubmapFn = Callable[[range, int], np.ndarray]
 
 
-def relative_covariance(T_map_i: np.ndarray, T_map_j: np.ndarray, cov_i: np.ndarray,
-                        cov_j: np.ndarray) -> np.ndarray:
-    """Covariance of T_i_j = T_i^-1 T_j in the body frame of j from the body-frame marginals of
-    i and j, ignoring their correlation (conservative along a chain): with right perturbations a,
-    b, T_i_j' = T_i_j Exp(b - Ad(T_j_i) a), so Sigma = Sigma_j + Ad Sigma_i Ad^T."""
-    A = adjoint(between(T_map_j, T_map_i))
-    S = cov_j + A @ cov_i @ A.T
-    return 0.5 * (S + S.T)
+class LoopCloser:
+    """Place index, candidate search, verification and the consistency filter."""
 
+    def __init__(self, config: LoopClosureConfig, icp: IcpConfig):
+        self.config, self.icp = config, icp
+        self.places = PlaceIndex(config.descriptor_rings, config.descriptor_sectors,
+                                 config.descriptor_radius_m)
+        self.consistency = ConsistencyFilter(config)
+        self.checks: list[LoopCheck] = []
+        self._grids: OrderedDict[int, tuple[LikelihoodGrid, np.ndarray]] = OrderedDict()
 
-def candidate_indices(
-    poses_map: np.ndarray, j: int, cov_j: np.ndarray, config: SlamConfig
-) -> np.ndarray:
-    """Older keyframes (excluding the ``loop_exclude_recent`` latest) whose position may be
-    within ``loop_search_radius_m`` of keyframe j given j's uncertainty: the 2-dof chi-square gate
-    d^T (R Sigma_j,xy R^T + r^2 I)^-1 d <= chi2.ppf(p, 2) on the map-frame position difference d
-    (Sigma_j: body-frame marginal of j). Most likely first, at most ``loop_max_candidates``."""
-    n_old = j - config.loop_exclude_recent
-    if n_old <= 0:
-        return np.zeros(0, dtype=int)
-    R = rotation(poses_map[j, 2])
-    r2 = config.loop_search_radius_m**2
-    S = R @ cov_j[:2, :2] @ R.T + r2 * np.eye(2)
-    d = poses_map[:n_old, :2] - poses_map[j, :2]
-    m2 = np.einsum("ni,ij,nj->n", d, np.linalg.inv(S), d)
-    near = np.flatnonzero(m2 <= chi2.ppf(config.loop_gate_probability, df=2))
-    return near[np.argsort(m2[near])][: config.loop_max_candidates]
+    # --- 1. describe ---------------------------------------------------------------------
+    def describe(self, j: int, submap: SubmapFn) -> np.ndarray:
+        """Descriptor of keyframe j from its local map (the last keyframes), stored in the
+        index; called for every keyframe."""
+        n = self.config.descriptor_keyframes
+        desc = self.places.describe(submap(range(j - n + 1, j + 1), j))
+        self.places.add(j, desc)
+        return desc
 
-
-class LoopVerifier:
-    """ICP verification of a loop candidate with strict thresholds and a consistency gate."""
-
-    def __init__(self, config: SlamConfig):
-        self.config = config
-        # 3-dof chi-square gate on the ICP correction of the relative estimate
-        self.gate = float(chi2.ppf(config.loop_gate_probability, df=3))
-        # 1-dof gate on the rotation correction alone (|d_theta| / sigma_theta)
-        self.rotation_gate = float(np.sqrt(chi2.ppf(config.loop_gate_probability, df=1)))
-
-    def verify(
-        self,
-        i: int,
-        j: int,
-        source_robot_xy: np.ndarray,
-        target_i_xy: np.ndarray,
-        T_i_j_guess: np.ndarray,
-        cov_relative: np.ndarray,
-    ) -> LoopCheck:
-        """``target_i_xy``: submap around keyframe i in the frame of i; ``cov_relative``: the
-        uncertainty of ``T_i_j_guess`` (body frame of j)."""
+    # --- 2. candidates -------------------------------------------------------------------
+    def candidates(self, j: int, desc: np.ndarray, poses_map: np.ndarray,
+                   distance_since_closure_m: float) -> list[PlaceMatch]:
         cfg = self.config
+        n_old = j - cfg.exclude_recent
+        if n_old <= 0:
+            return []
+        found = self.places.query(desc, cfg.descriptor_neighbours, max_key=n_old - 1)
+        radius_m = cfg.window_base_m + cfg.window_growth * distance_since_closure_m
+        d_m = np.hypot(*(poses_map[:n_old, :2] - poses_map[j, :2]).T)
+        near = np.flatnonzero(d_m <= radius_m)
+        if len(near):  # the best few by descriptor among those in the window
+            found += self.places.distance_to(desc, near)
+        good = sorted((m for m in found if m.distance <= cfg.max_descriptor_distance),
+                      key=lambda m: m.distance)
+        picked: list[PlaceMatch] = []
+        for m in good:  # one candidate per stretch of trajectory
+            if all(abs(m.key - p.key) > cfg.submap_half_width for p in picked):
+                picked.append(m)
+            if len(picked) == cfg.max_candidates:
+                break
+        return picked
+
+    # --- 3. verify -----------------------------------------------------------------------
+    def verify(self, i: int, j: int, points_j_xy: np.ndarray, T_i_j_estimate: np.ndarray,
+               place_yaw_rad: float, submap: SubmapFn) -> LoopCheck:
+        """Correlative search then ICP of keyframe j's points on the submap of i."""
+        cfg = self.config
+        grid, target_xy = self._grid(i, submap)
+        query_xy = voxel_downsample(points_j_xy, cfg.csm_query_voxel_m)
+        step = max(1, int(np.ceil(len(query_xy) / cfg.csm_max_points)))
+        query_xy = query_xy[::step]
+        # centre: the estimate if it is inside the window, else "at keyframe i"; yaw from the
+        # estimate and, when it disagrees by more than the window, also from the descriptor
+        xy = T_i_j_estimate[:2] if np.hypot(*T_i_j_estimate[:2]) <= cfg.csm_window_xy_m \
+            else np.zeros(2)
+        yaws = [float(T_i_j_estimate[2])]
+        if abs(wrap_angle(place_yaw_rad - yaws[0])) > cfg.csm_window_theta_rad:
+            yaws.append(place_yaw_rad)
+        best = max((match(grid, query_xy, np.array([xy[0], xy[1], yaw]), cfg.csm_window_xy_m,
+                          cfg.csm_window_theta_rad, cfg.csm_theta_step_rad, cfg.csm_min_score,
+                          cfg.csm_max_blocks)
+                    for yaw in yaws),
+                   key=lambda m: m.score)
+        if best.score < cfg.csm_min_score:
+            return self._record(LoopCheck(i, j, LoopVerdict.LOW_SCORE, best.score))
+        ic = self.icp
         result = register_planar(
-            source_robot_xy,
-            target_i_xy,
-            T_i_j_guess,
-            cfg.loop_correspondence_m * 0.5 ** np.arange(cfg.loop_icp_stages),
-            cfg.icp_max_iterations,
-            normal_neighbours=cfg.icp_normal_neighbours,
-            sigma_floor_m=cfg.icp_sigma_floor_m,
-            covariance_inflation=cfg.icp_covariance_inflation,
-            degeneracy_eigenvalue=cfg.icp_degeneracy_eigenvalue,
-            degenerate_sigma_m=cfg.icp_degenerate_sigma_m,
-        )
-        overlap = overlap_fraction(
-            source_robot_xy, target_i_xy, result.T_target_source, cfg.loop_overlap_radius_m
-        )
-        d = between(T_i_j_guess, result.T_target_source)  # correction, body frame of j
-        d[2] = wrap_angle(d[2])
-        S = cov_relative + result.covariance
-        m2 = float(d @ np.linalg.solve(S, d))  # d^T S^-1 d ~ chi2(3)
-        z_theta = abs(float(d[2])) / float(np.sqrt(S[2, 2]))
-        verdict = self._verdict(result, overlap, m2, z_theta)
-        log.debug("loop %d-%d: %s fit=%.2f rmse=%.3f ov=%.2f m2=%.1f", i, j, verdict,
-                  result.fitness, result.rmse_m, overlap, m2)
-        return LoopCheck(i, j, verdict, result, overlap, m2)
+            points_j_xy, target_xy, best.T_target_source,
+            cfg.correspondence_m * 0.5 ** np.arange(cfg.icp_stages), ic.max_iterations,
+            normal_neighbours=ic.normal_neighbours, sigma_floor_m=ic.sigma_floor_m,
+            covariance_inflation=ic.covariance_inflation,
+            degeneracy_eigenvalue=ic.degeneracy_eigenvalue,
+            degenerate_sigma_m=ic.degenerate_sigma_m)
+        overlap = overlap_fraction(points_j_xy, target_xy, result.T_target_source,
+                                   cfg.overlap_radius_m)
+        verdict = self._verdict(result, overlap)
+        log.debug("loop %d-%d: %s score=%.2f fit=%.2f rmse=%.3f ov=%.2f", i, j, verdict,
+                  best.score, result.fitness, result.rmse_m, overlap)
+        return self._record(LoopCheck(i, j, verdict, best.score, result, overlap))
 
-    def _verdict(self, result: IcpResult, overlap: float, m2: float,
-                 z_theta: float) -> LoopVerdict:
+    def _verdict(self, result: IcpResult, overlap: float) -> LoopVerdict:
         cfg = self.config
-        if result.fitness < cfg.loop_min_fitness:
+        if result.fitness < cfg.min_fitness:
             return LoopVerdict.LOW_FITNESS
-        if result.rmse_m > cfg.loop_max_rmse_m:
+        if result.rmse_m > cfg.max_rmse_m:
             return LoopVerdict.HIGH_RMSE
-        if overlap < cfg.loop_min_overlap:
+        if overlap < cfg.min_overlap:
             return LoopVerdict.LOW_OVERLAP
         if result.degenerate:
             return LoopVerdict.DEGENERATE
-        if z_theta > self.rotation_gate:
-            return LoopVerdict.ROTATION
-        if m2 > self.gate:
-            return LoopVerdict.INCONSISTENT
-        return LoopVerdict.ACCEPTED
+        return LoopVerdict.VERIFIED
+
+    def _record(self, check: LoopCheck) -> LoopCheck:
+        self.checks.append(check)
+        return check
+
+    def _grid(self, i: int, submap: SubmapFn) -> tuple[LikelihoodGrid, np.ndarray]:
+        if i in self._grids:
+            self._grids.move_to_end(i)
+            return self._grids[i]
+        cfg = self.config
+        w = cfg.submap_half_width
+        pts = submap(range(i - w, i + w + 1), i)
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= cfg.submap_radius_m]
+        if len(pts) == 0:
+            pts = np.zeros((1, 2))
+        grid = LikelihoodGrid.from_points(pts, cfg.csm_resolution_m, cfg.csm_sigma_m,
+                                          cfg.csm_coarse_cells, cfg.csm_window_xy_m)
+        self._grids[i] = (grid, pts)
+        if len(self._grids) > _GRID_CACHE_SIZE:
+            self._grids.popitem(last=False)
+        return self._grids[i]
+
+    # --- the whole step ------------------------------------------------------------------
+    def search(self, j: int, points_j_xy: np.ndarray, poses_map: np.ndarray,
+               travel_m: np.ndarray, distance_since_closure_m: float,
+               submap: SubmapFn) -> list[Closure]:
+        """Steps 1-4 for keyframe j; returns the closures accepted now."""
+        desc = self.describe(j, submap)
+        if j % self.config.search_every:
+            return []
+        accepted: list[Closure] = []
+        for cand in self.candidates(j, desc, poses_map, distance_since_closure_m):
+            i = cand.key
+            check = self.verify(i, j, points_j_xy, between(poses_map[i], poses_map[j]),
+                                cand.yaw_rad, submap)
+            if check.verdict is not LoopVerdict.VERIFIED:
+                continue
+            closure = Closure(i, j, check.result.T_target_source, check.result.covariance,
+                              check.score)
+            accepted += self.consistency.offer(closure, poses_map, travel_m)
+        return accepted

@@ -15,52 +15,14 @@ from contextlib import contextmanager
 import numpy as np
 
 from gnt_slam.config import SlamConfig
-from gnt_slam.geometry import between, compose, wrap_angle
+from gnt_slam.geometry import between, compose
 from gnt_slam.scan import LaserScan
 from gnt_slam.slam.base import EdgeKind, GraphEdge, Keyframe, MapperStats
 from gnt_slam.slam.map_builder import KeyframeMap
+from gnt_slam.slam.odometry_noise import odometry_covariance
 from gnt_slam.slam.point_map import PointMap, voxel_downsample
 
 log = logging.getLogger(__name__)
-
-
-def _rot_trans_rot(T_i_j: np.ndarray) -> np.ndarray:
-    """[rot1, trans, rot2] of an increment (backwards motion: negative trans)."""
-    trans = float(np.hypot(T_i_j[0], T_i_j[1]))
-    rot1 = float(np.arctan2(T_i_j[1], T_i_j[0])) if trans > 1e-9 else 0.0
-    if abs(rot1) > np.pi / 2:
-        rot1, trans = float(wrap_angle(rot1 - np.pi)), -trans
-    return np.array([rot1, trans, float(wrap_angle(T_i_j[2] - rot1))])
-
-
-def _from_rot_trans_rot(u: np.ndarray) -> np.ndarray:
-    rot1, trans, rot2 = u
-    return np.array([trans * np.cos(rot1), trans * np.sin(rot1), rot1 + rot2])
-
-
-def odometry_covariance(T_i_j: np.ndarray, config: SlamConfig) -> np.ndarray:
-    """Covariance of an odometry increment T_i_j in GTSAM's Pose2 tangent at the measurement
-    (body frame of j, order x, y, theta): the four-alpha model on [rot1, trans, rot2],
-    rot std = a1 |rot| + a2 |trans|, trans std = a3 |trans| + a4 (|rot1| + |rot2|), propagated
-    through the (numerical) Jacobian of u -> Log(T(u0)^-1 T(u)), plus the configured floors."""
-    c = config
-    u0 = _rot_trans_rot(np.asarray(T_i_j, float))
-    r1, tr, r2 = np.abs(u0)
-    std = np.array([c.odom_alpha1 * r1 + c.odom_alpha2 * tr,
-                    c.odom_alpha3 * tr + c.odom_alpha4 * (r1 + r2),
-                    c.odom_alpha1 * r2 + c.odom_alpha2 * tr])
-    T0 = _from_rot_trans_rot(u0)
-    J = np.zeros((3, 3))
-    h = 1e-6
-    for k in range(3):
-        du = np.zeros(3)
-        du[k] = h
-        d = between(T0, _from_rot_trans_rot(u0 + du))
-        J[:, k] = d / h
-    cov = J @ np.diag(std**2) @ J.T
-    cov += np.diag([c.odom_sigma_floor_xy_m**2, c.odom_sigma_floor_xy_m**2,
-                    c.odom_sigma_floor_theta_rad**2])
-    return 0.5 * (cov + cov.T)
 
 
 class KeyframeMapperBase:
@@ -76,7 +38,8 @@ class KeyframeMapperBase:
         self.keyframes: list[Keyframe] = []
         self.edges: list[GraphEdge] = []
         self.stats = MapperStats()
-        self._map = KeyframeMap(config.voxel_size_m, config.map_revoxelise_every)
+        fe = config.front_end
+        self._map = KeyframeMap(fe.voxel_size_m, fe.map_revoxelise_every)
         self._T_odom_now: np.ndarray | None = None
 
     # --- the Mapper protocol ------------------------------------------------------------
@@ -86,7 +49,8 @@ class KeyframeMapperBase:
         self._T_odom_now = np.asarray(T_odom_robot, dtype=float).copy()
         if self.keyframes and not self._is_keyframe_due(self._T_odom_now):
             return False
-        points_robot_xy = voxel_downsample(scan.points_robot_xy(), self.config.voxel_size_m)
+        points_robot_xy = voxel_downsample(scan.points_robot_xy(),
+                                           self.config.front_end.voxel_size_m)
         T_map_robot = self._estimate_keyframe(scan, points_robot_xy, self._T_odom_now)
         kf = Keyframe(len(self.keyframes), float(scan.stamp_s), T_map_robot,
                       self._T_odom_now.copy(), points_robot_xy, scan)
@@ -118,8 +82,9 @@ class KeyframeMapperBase:
     # --- shared machinery ---------------------------------------------------------------
     def _is_keyframe_due(self, T_odom_robot: np.ndarray) -> bool:
         d = between(self.keyframes[-1].T_odom_robot, T_odom_robot)
-        return bool(np.hypot(d[0], d[1]) >= self.config.keyframe_distance_m
-                    or abs(d[2]) >= self.config.keyframe_rotation_rad)
+        fe = self.config.front_end
+        return bool(np.hypot(d[0], d[1]) >= fe.keyframe_distance_m
+                    or abs(d[2]) >= fe.keyframe_rotation_rad)
 
     def _odometry_increment(self, T_odom_robot: np.ndarray) -> np.ndarray:
         return between(self.keyframes[-1].T_odom_robot, T_odom_robot)
@@ -156,7 +121,7 @@ class OdometryMapper(KeyframeMapperBase):
                            T_odom_robot: np.ndarray) -> np.ndarray:
         if self.keyframes:
             T_i_j = self._odometry_increment(T_odom_robot)
-            info = np.linalg.inv(odometry_covariance(T_i_j, self.config))
+            info = np.linalg.inv(odometry_covariance(T_i_j, self.config.odometry))
             self._add_edge(len(self.keyframes) - 1, len(self.keyframes), T_i_j, info,
                            EdgeKind.ODOMETRY)
         return T_odom_robot.copy()

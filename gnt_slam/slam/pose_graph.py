@@ -7,6 +7,17 @@ information matrix) and for loop closures (the same, wrapped in a robust M-estim
 GTSAM's Pose2 tangent order is (x, y, theta), the same order as the rest of gnt_slam, and a
 BetweenFactorPose2 error is Logmap(measured^-1 * (X_i^-1 X_j)), the body frame of j, which is the
 frame the ICP covariance is computed in.
+
+After a large correction iSAM2's incremental relinearisation is a poor way to move hundreds of
+poses by metres, and a wrong closure must not be averaged in. ``batch_reoptimise`` therefore
+solves the whole graph in batch, in the spirit of graduated non-convexity (Yang, Antonante,
+Tzoumas, Carlone, RA-L 2020): Levenberg-Marquardt with the loop factors Gaussian first (a
+robust kernel at a residual of metres has no pull at all, so this is what brings a long loop
+in), then Levenberg-Marquardt with the robust (Cauchy) loop factors from that solution, where a
+wrong closure is outvoted by the chain and the other closures; loop factors whose Gaussian
+residual still fails the chi-square gate are dropped, and iSAM2 is restarted from the batch
+solution with the surviving factors. (gtsam.GncLMOptimizer with TLS was tried first: on the
+real logs it rejected correct closures whose chain carried a few large odometry residuals.)
 """
 
 from __future__ import annotations
@@ -16,6 +27,7 @@ import logging
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import X
+from scipy.stats import chi2
 
 log = logging.getLogger(__name__)
 
@@ -26,6 +38,14 @@ def _pose2(T: np.ndarray) -> gtsam.Pose2:
 
 def _array(p: gtsam.Pose2) -> np.ndarray:
     return np.array([p.x(), p.y(), p.theta()])
+
+
+def _levenberg_marquardt(factors: list, values: gtsam.Values) -> gtsam.Values:
+    graph = gtsam.NonlinearFactorGraph()
+    for f in factors:
+        graph.add(f)
+    return gtsam.LevenbergMarquardtOptimizer(graph, values,
+                                             gtsam.LevenbergMarquardtParams()).optimize()
 
 
 def robust_kernel(kind: str, k: float):
@@ -48,9 +68,12 @@ class PoseGraph:
         self._isam = gtsam.ISAM2(params)
         self._new_factors = gtsam.NonlinearFactorGraph()
         self._new_values = gtsam.Values()
+        self._params = params
         self._all_factors = gtsam.NonlinearFactorGraph()  # kept for export (g2o) and tests
+        self._records: list[tuple] = []  # (factor, gaussian twin or None if not a loop)
         self._estimate = gtsam.Values()
         self._n = 0
+        self.dropped_loops: list[tuple[int, int]] = []  # (i, j) of loops GNC rejected
 
     def __len__(self) -> int:
         return self._n
@@ -73,14 +96,56 @@ class PoseGraph:
         robust: tuple[str, float] | None = None,
     ) -> None:
         """BetweenFactorPose2 X(i) -> X(j); ``robust = (kernel, k)`` for loop closures."""
-        noise = gtsam.noiseModel.Gaussian.Information(np.asarray(information, dtype=float))
+        gaussian = gtsam.noiseModel.Gaussian.Information(np.asarray(information, dtype=float))
+        noise = gaussian
+        twin = None
         if robust is not None:
-            noise = gtsam.noiseModel.Robust.Create(robust_kernel(*robust), noise)
-        self._add(gtsam.BetweenFactorPose2(X(i), X(j), _pose2(T_i_j), noise))
+            noise = gtsam.noiseModel.Robust.Create(robust_kernel(*robust), gaussian)
+            twin = gtsam.BetweenFactorPose2(X(i), X(j), _pose2(T_i_j), gaussian)
+        self._add(gtsam.BetweenFactorPose2(X(i), X(j), _pose2(T_i_j), noise), twin)
 
-    def _add(self, factor) -> None:
+    def _add(self, factor, gaussian_twin=None) -> None:
         self._new_factors.add(factor)
         self._all_factors.add(factor)
+        self._records.append((factor, gaussian_twin))
+
+    def residual(self, i: int, j: int, T_i_j: np.ndarray) -> np.ndarray:
+        """Log(T_i_j^-1 (X_i^-1 X_j)) at the current estimate (x, y, theta)."""
+        est = self._estimate.atPose2(X(i)).between(self._estimate.atPose2(X(j)))
+        return np.asarray(gtsam.Pose2.Logmap(_pose2(T_i_j).between(est)))
+
+    def batch_reoptimise(self, outlier_probability: float = 0.999) -> int:
+        """Batch re-optimisation of every factor, then restart iSAM2 from it; returns the number
+        of loop factors dropped as outliers (module docstring)."""
+        self._isam.update(self._new_factors, self._new_values)  # fold pending factors in
+        self._new_factors, self._new_values = gtsam.NonlinearFactorGraph(), gtsam.Values()
+        values = self._isam.calculateEstimate()
+        # 1. convex-ish start: loops Gaussian, so a large correction is pulled in at all
+        values = _levenberg_marquardt([twin or f for f, twin in self._records], values)
+        # 2. robust refinement from there: a wrong loop now stands out against the others
+        values = _levenberg_marquardt([f for f, _ in self._records], values)
+        # 3. drop loops whose Gaussian residual fails the chi-square gate, re-solve
+        gate = float(chi2.ppf(outlier_probability, df=3))
+        keep = []
+        for factor, twin in self._records:
+            if twin is not None and 2.0 * twin.error(values) > gate:  # r^2 = 2 * error
+                keys = factor.keys()
+                self.dropped_loops.append((int(gtsam.Symbol(keys[0]).index()),
+                                           int(gtsam.Symbol(keys[1]).index())))
+            else:
+                keep.append((factor, twin))
+        dropped = len(self._records) - len(keep)
+        if dropped:
+            values = _levenberg_marquardt([f for f, _ in keep], values)
+        self._records = keep
+        self._all_factors = gtsam.NonlinearFactorGraph()
+        for factor, _ in keep:
+            self._all_factors.add(factor)
+        self._isam = gtsam.ISAM2(self._params)
+        self._isam.update(self._all_factors, values)
+        self._estimate = self._isam.calculateEstimate()
+        log.info("batch: %d factors, %d loop factors dropped", len(keep), dropped)
+        return dropped
 
     def update(self, extra_iterations: int = 0) -> None:
         """One iSAM2 update with the pending factors/values (plus optional extra passes, used

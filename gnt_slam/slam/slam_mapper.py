@@ -2,10 +2,13 @@
 
 One keyframe step reads as its stages:
   1. predict the new pose from odometry since the last keyframe;
-  2. register the scan by ICP onto a submap of the last few keyframes (fallback: odometry);
+  2. register the scan by ICP onto a submap of the last few keyframes (fallback: odometry),
+     and update the odometry noise scale from the increment (slam/odometry_noise.py);
   3. add the pose and its BetweenFactorPose2 to iSAM2 and update;
-  4. search older keyframes near the estimate, verify by ICP, add robust loop factors;
-  5. after an accepted closure re-read all estimates and rebuild the map (else append).
+  4. place recognition + correlative verification + pairwise consistency (loop_closure.py);
+  5. accepted closures enter as robust factors; a large correction runs a batch GNC
+     re-optimisation and restarts iSAM2 from it (pose_graph.py); then all estimates are
+     re-read and the map is rebuilt (else the new keyframe is appended).
 """
 
 from __future__ import annotations
@@ -19,18 +22,18 @@ from gnt_slam.config import SlamConfig
 from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.scan import LaserScan
 from gnt_slam.slam.base import EdgeKind, Keyframe
+from gnt_slam.slam.consistency import Closure
 from gnt_slam.slam.icp import IcpResult, register_planar
-from gnt_slam.slam.loop_closure import (
-    LoopVerdict,
-    LoopVerifier,
-    candidate_indices,
-    relative_covariance,
-)
+from gnt_slam.slam.loop_closure import LoopCloser
 from gnt_slam.slam.map_builder import transform_many
-from gnt_slam.slam.mappers import KeyframeMapperBase, odometry_covariance
+from gnt_slam.slam.mappers import KeyframeMapperBase
+from gnt_slam.slam.odometry_noise import OdometryNoiseEstimator
 from gnt_slam.slam.pose_graph import PoseGraph
 
 log = logging.getLogger(__name__)
+
+# 3-dof chi-square gate of a front-end ICP result against the odometry prediction
+_ODOM_GATE_PROBABILITY = 0.999
 
 
 class SlamMapper(KeyframeMapperBase):
@@ -39,21 +42,28 @@ class SlamMapper(KeyframeMapperBase):
     def __init__(self, config: SlamConfig, max_range_m: float):
         super().__init__(config, max_range_m)
         self.graph = PoseGraph()
-        self.verifier = LoopVerifier(config)
-        self.loop_checks: list = []  # every LoopCheck, for inspection and tests
-        self._last_loop_kf = -(10**9)
-        # 3-dof chi-square gate of the ICP result against the odometry prediction
-        self._odom_gate = float(chi2.ppf(config.loop_gate_probability, df=3))
-        self._robust = (config.loop_robust_kernel, config.loop_robust_k)
+        self.loops = LoopCloser(config.loop_closure, config.front_end.icp)
+        self.odometry_noise = OdometryNoiseEstimator(config.odometry)
+        self._odom_gate = float(chi2.ppf(_ODOM_GATE_PROBABILITY, df=3))
+        be = config.back_end
+        self._robust = (be.robust_kernel, be.robust_k)
+        self._travel_m: list[float] = []  # odometry path length at each keyframe
+        self._travel_at_closure_m = 0.0
         self._needs_rebuild = False
+
+    @property
+    def loop_checks(self) -> list:
+        """Every LoopCheck, for inspection and tests."""
+        return self.loops.checks
 
     # --- stages 1-3 -----------------------------------------------------------------------
     def _estimate_keyframe(self, scan: LaserScan, points_robot_xy: np.ndarray,
                            T_odom_robot: np.ndarray) -> np.ndarray:
         j = len(self.keyframes)
-        cfg = self.config
+        be = self.config.back_end
         if j == 0:
-            sigmas = [cfg.prior_sigma_xy_m, cfg.prior_sigma_xy_m, cfg.prior_sigma_theta_rad]
+            self._travel_m.append(0.0)
+            sigmas = [be.prior_sigma_xy_m, be.prior_sigma_xy_m, be.prior_sigma_theta_rad]
             self.graph.add_pose(0, T_odom_robot)
             self.graph.add_prior(0, T_odom_robot, np.array(sigmas))
             with self._timed("isam2"):
@@ -61,11 +71,14 @@ class SlamMapper(KeyframeMapperBase):
             return T_odom_robot.copy()
         i = j - 1
         T_i_j_odom = self._odometry_increment(T_odom_robot)  # stage 1: predict
-        cov_odom = odometry_covariance(T_i_j_odom, cfg)
+        self._travel_m.append(self._travel_m[-1] + float(np.hypot(*T_i_j_odom[:2])))
         with self._timed("icp"):  # stage 2: register
             result = self._register_to_submap(points_robot_xy, T_i_j_odom)
+        if self._icp_good(result):
+            self.odometry_noise.add(T_i_j_odom, result.T_target_source)
+        cov_odom = self.odometry_noise.covariance(T_i_j_odom)
         T_map_i = self.keyframes[i].T_map_robot
-        icp_ok = self._icp_ok(result, T_i_j_odom, cov_odom)
+        icp_ok = self._icp_good(result) and self._icp_agrees(result, T_i_j_odom, cov_odom)
         # stage 3: back end. Odometry and ICP are independent measurements of the same increment:
         # both enter as factors and iSAM2 fuses them (along a corridor ICP's covariance is large
         # and odometry decides; across it and in rotation ICP dominates).
@@ -85,32 +98,30 @@ class SlamMapper(KeyframeMapperBase):
 
     def _edge_information(self, cov_icp: np.ndarray) -> np.ndarray:
         """(Sigma_icp + Sigma_min)^-1: a configured floor for errors ICP cannot see."""
-        c = self.config
-        floor = np.diag([c.icp_min_sigma_xy_m**2, c.icp_min_sigma_xy_m**2,
-                         c.icp_min_sigma_theta_rad**2])
+        c = self.config.front_end.icp
+        floor = np.diag([c.min_sigma_xy_m**2, c.min_sigma_xy_m**2, c.min_sigma_theta_rad**2])
         return np.linalg.inv(cov_icp + floor)
 
     def _register_to_submap(self, points_robot_xy: np.ndarray,
                             T_i_j_guess: np.ndarray) -> IcpResult:
         i = len(self.keyframes) - 1
-        target_xy = self._submap(range(max(0, i - self.config.submap_keyframes + 1), i + 1), i)
-        stages_m = [self.config.icp_coarse_correspondence_m, self.config.icp_max_correspondence_m]
-        return self._icp(points_robot_xy, target_xy, T_i_j_guess, stages_m)
+        fe = self.config.front_end
+        target_xy = self._submap(range(max(0, i - fe.submap_keyframes + 1), i + 1), i)
+        c = fe.icp
+        return register_planar(points_robot_xy, target_xy, T_i_j_guess,
+                               [c.coarse_correspondence_m, c.max_correspondence_m],
+                               c.max_iterations, normal_neighbours=c.normal_neighbours,
+                               sigma_floor_m=c.sigma_floor_m,
+                               covariance_inflation=c.covariance_inflation,
+                               degeneracy_eigenvalue=c.degeneracy_eigenvalue,
+                               degenerate_sigma_m=c.degenerate_sigma_m)
 
-    def _icp(self, source_xy, target_xy, T_guess, max_corr_m) -> IcpResult:
-        cfg = self.config
-        return register_planar(source_xy, target_xy, T_guess, max_corr_m, cfg.icp_max_iterations,
-                               normal_neighbours=cfg.icp_normal_neighbours,
-                               sigma_floor_m=cfg.icp_sigma_floor_m,
-                               covariance_inflation=cfg.icp_covariance_inflation,
-                               degeneracy_eigenvalue=cfg.icp_degeneracy_eigenvalue,
-                               degenerate_sigma_m=cfg.icp_degenerate_sigma_m)
+    def _icp_good(self, result: IcpResult) -> bool:
+        c = self.config.front_end.icp
+        return result.fitness >= c.min_fitness and result.rmse_m <= c.max_rmse_m
 
-    def _icp_ok(self, result: IcpResult, T_i_j_odom: np.ndarray, cov_odom: np.ndarray) -> bool:
-        if result.fitness < self.config.icp_min_fitness:
-            return False
-        if result.rmse_m > self.config.icp_max_rmse_m:
-            return False
+    def _icp_agrees(self, result: IcpResult, T_i_j_odom: np.ndarray,
+                    cov_odom: np.ndarray) -> bool:
         d = between(T_i_j_odom, result.T_target_source)
         d[2] = wrap_angle(d[2])
         S = cov_odom + result.covariance
@@ -127,40 +138,29 @@ class SlamMapper(KeyframeMapperBase):
 
     # --- stages 4-5 -----------------------------------------------------------------------
     def _after_keyframe(self, kf: Keyframe) -> None:
-        j = kf.index
-        if j - self._last_loop_kf <= self.config.loop_cooldown_keyframes:
-            return
+        poses = np.array([k.T_map_robot for k in self.keyframes])
         with self._timed("loop_search"):
-            accepted = self._search_loops(kf)
-        if accepted:
-            self._last_loop_kf = j
+            closures = self.loops.search(kf.index, kf.points_robot_xy, poses,
+                                         np.asarray(self._travel_m),
+                                         self._travel_m[-1] - self._travel_at_closure_m,
+                                         self._submap)
+        if closures:
+            self._travel_at_closure_m = self._travel_m[-1]
             with self._timed("isam2"):
-                self.graph.update(extra_iterations=2)
+                self._add_closures(closures)
             self._refresh_estimates()
 
-    def _search_loops(self, kf: Keyframe) -> int:
-        j = kf.index
-        cov_j = self.graph.marginal_covariance(j)
-        poses = np.array([k.T_map_robot for k in self.keyframes])
-        accepted = 0
-        for i in candidate_indices(poses, j, cov_j, self.config):
-            i = int(i)
-            w = self.config.loop_submap_half_width
-            target_xy = self._submap(range(i - w, i + w + 1), i)
-            T_i_j_guess = between(self.keyframes[i].T_map_robot, kf.T_map_robot)
-            cov_rel = relative_covariance(self.keyframes[i].T_map_robot, kf.T_map_robot,
-                                          self.graph.marginal_covariance(i), cov_j)
-            check = self.verifier.verify(i, j, kf.points_robot_xy, target_xy, T_i_j_guess,
-                                         cov_rel)
-            self.loop_checks.append(check)
-            if check.verdict is not LoopVerdict.ACCEPTED:
-                self.stats.loop_closures_rejected += 1
-                continue
-            self.add_loop_constraint(i, j, check.result.T_target_source,
-                                     self._edge_information(check.result.covariance))
-            accepted += 1
-            break  # one verified closure per keyframe is enough to pull the graph
-        return accepted
+    def _add_closures(self, closures: list[Closure]) -> None:
+        """Robust loop factors; a batch GNC re-optimisation if one of them moves the graph by
+        more than ``batch_correction_m`` at the current estimate, else iSAM2 passes."""
+        worst_m = 0.0
+        for c in closures:
+            worst_m = max(worst_m, float(np.hypot(*self.graph.residual(c.i, c.j, c.T_i_j)[:2])))
+            self.add_loop_constraint(c.i, c.j, c.T_i_j, self._edge_information(c.covariance))
+        if worst_m > self.config.back_end.batch_correction_m:
+            self.graph.batch_reoptimise(self.config.back_end.outlier_probability)
+        else:
+            self.graph.update(extra_iterations=2)
 
     def add_loop_constraint(self, i: int, j: int, T_i_j: np.ndarray,
                             information: np.ndarray) -> None:
@@ -171,9 +171,10 @@ class SlamMapper(KeyframeMapperBase):
         self.stats.loop_closures_accepted += 1
 
     def optimise_and_rebuild(self) -> None:
-        """Run iSAM2 on pending factors, re-read every estimate and rebuild the map."""
+        """Batch GNC over the graph with the pending factors (a deliberately added closure is
+        judged like any other), re-read every estimate and rebuild the map."""
         with self._timed("isam2"):
-            self.graph.update(extra_iterations=2)
+            self.graph.batch_reoptimise(self.config.back_end.outlier_probability)
         self._refresh_estimates()
         self._rebuild_map()
 

@@ -75,3 +75,34 @@ def save_map_comparison(path: str | Path, odom_points_xy: np.ndarray, odom_poses
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+RELATION_COLOUR, RELATION_LONG_COLOUR = "tab:blue", "tab:red"
+
+
+def draw_relation_errors_on_axes(ax, errors, long_span_s: float = 20.0) -> list:
+    """Translational relation error [m] against the relation's first stamp [s from the log's
+    start]; long-span relations (> long_span_s) in their own colour."""
+    t = errors.stamps_s[:, 0] - errors.stamps_s[:, 0].min()
+    long_ = errors.span_s > long_span_s
+    artists = [ax.scatter(t[~long_], errors.trans_m[~long_], s=4, c=RELATION_COLOUR,
+                          label=f"span <= {long_span_s:g} s"),
+               ax.scatter(t[long_], errors.trans_m[long_], s=6, c=RELATION_LONG_COLOUR,
+                          label=f"span > {long_span_s:g} s")]
+    ax.set_xlabel("time of the relation's first pose [s]")
+    ax.set_ylabel("translational relation error [m]")
+    ax.set_yscale("log")
+    ax.legend(loc="best", fontsize=7)
+    return artists
+
+
+def save_relation_errors(path: str | Path, errors, dpi: int = 120) -> Path:
+    fig, ax = plt.subplots(figsize=(9, 4))
+    draw_relation_errors_on_axes(ax, errors)
+    ax.set_title(f"relation error along the log: mean {np.mean(errors.trans_m):.3f} m "
+                 "(Kümmerle et al. 2009 relations, CC-BY)")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path

@@ -62,3 +62,40 @@ def test_real_log_layout():
     assert len(log.scans) == 1988
     assert all(len(s.scan.ranges_m) == 361 for s in log.scans[:50])
     assert np.all(np.diff(log.stamps_s) > 0)
+
+
+def test_nan_inf_and_zero_ranges_are_no_return(tmp_path):
+    path = tmp_path / "n.clf"
+    path.write_text("FLASER 5 1.0 nan inf 0.0 2.0 1 2 0.1 3 4 0.2 1.5 host 0.0\n")
+    scan = read_carmen(path).scans[0].scan
+    assert np.all(scan.ranges_m[1:4] == scan.max_range_m)  # no return: clears, never a point
+    assert len(scan.points_robot_xy()) == 2
+
+
+def test_negative_range_is_malformed(tmp_path):
+    path = tmp_path / "m.clf"
+    path.write_text("FLASER 3 1.0 -2.0 1.0 1 2 0.1 3 4 0.2 1.5 host 0.0\n")
+    with pytest.raises(LogFormatError, match=r"m\.clf:1.*negative"):
+        read_carmen(path)
+
+
+def test_even_beam_count_layout_and_param_offset(tmp_path):
+    path = tmp_path / "p.clf"
+    path.write_text("PARAM robot_frontlaser_offset -0.04 0 h 0\nPARAM robot_front_laser_max 80.99"
+                    " 0 h 0\n" + _flaser(n=360).replace("81.91", "80.99") + "\n")
+    scan = read_carmen(path).scans[0].scan
+    assert np.isclose(scan.angles_rad[1] - scan.angles_rad[0], np.pi / 360)  # 0.5 deg steps
+    assert scan.max_range_m == 80.99 and len(scan.points_robot_xy()) == 359
+    assert np.isclose(scan.points_robot_xy()[0, 0], -0.04, atol=1e-9)  # beam at -90 deg, 1 m
+
+
+@pytest.mark.parametrize("suffix", [".clf.gz", ".clf.bz2"])
+def test_compressed_logs(tmp_path, suffix):
+    import bz2
+    import gzip
+
+    path = tmp_path / f"c{suffix}"
+    opener = gzip.open if suffix.endswith("gz") else bz2.open
+    with opener(path, "wt") as f:
+        f.write(_flaser() + "\n")
+    assert len(read_carmen(path).scans) == 1

@@ -1,0 +1,131 @@
+"""Correlative scan matching with a two-level branch and bound, vectorised in numpy.
+
+Olson, "Real-time correlative scan matching", ICRA 2009: the target points become a likelihood
+grid L(c) = exp(-d(c)^2 / (2 sigma^2)), d = distance to the nearest target point (a Euclidean
+distance transform); a pose T scores the mean of L over the query points moved by T, and the
+search is exhaustive over a window of translations and rotations, so it does not need a good
+initial guess (unlike ICP).
+
+Hess, Kohler, Rapp, Andor, "Real-time loop closure in 2D LIDAR SLAM", ICRA 2016, section V:
+a precomputed grid L_k(c) = max of L over the k x k block starting at c bounds the score of
+every translation inside a block from above. All blocks of all rotations are scored at once on
+L_k; blocks are then expanded to their k^2 fine translations in decreasing bound order, and
+the search stops when the next bound cannot beat the best fine score (exact, not a heuristic).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt, maximum_filter
+
+_BATCH_BLOCKS = 32  # blocks expanded per branch-and-bound round
+
+
+@dataclass(frozen=True)
+class LikelihoodGrid:
+    """L on a grid with cell (row, col) centred at origin + (col, row) * resolution, stored
+    flat with a zero border of ``pad`` cells so that lookups never need bounds checks."""
+
+    origin_xy: np.ndarray
+    resolution_m: float
+    shape: tuple[int, int]  # (H, W) without the border
+    pad: int
+    fine: np.ndarray  # flat (H + 2 pad) * (W + 2 pad) float32 in [0, 1]
+    coarse: np.ndarray  # flat: max of ``fine`` over the k x k block starting at each cell
+    block_cells: int
+
+    @classmethod
+    def from_points(cls, points_xy: np.ndarray, resolution_m: float, sigma_m: float,
+                    block_cells: int, window_xy_m: float) -> LikelihoodGrid:
+        pts = np.asarray(points_xy, float).reshape(-1, 2)
+        lo = pts.min(axis=0) - 3 * sigma_m
+        shape = np.ceil((pts.max(axis=0) + 3 * sigma_m - lo) / resolution_m).astype(int) + 1
+        occupied = np.zeros((shape[1], shape[0]), dtype=bool)
+        cells = np.round((pts - lo) / resolution_m).astype(int)
+        occupied[cells[:, 1], cells[:, 0]] = True
+        d_m = distance_transform_edt(~occupied) * resolution_m
+        fine = np.exp(-0.5 * (d_m / sigma_m) ** 2).astype(np.float32)
+        # block max starting at each cell: a centred filter shifted by origin = -(k // 2)
+        k = int(block_cells)
+        coarse = maximum_filter(fine, size=k, origin=-(k // 2), mode="constant", cval=0.0)
+        # border: twice the largest offset a lookup adds, so clamped indices land in zeros
+        pad = 2 * (int(np.ceil(window_xy_m / resolution_m)) + 2 * k)
+        return cls(lo, resolution_m, fine.shape, pad, np.pad(fine, pad).ravel(),
+                   np.pad(coarse, pad).ravel(), k)
+
+    @property
+    def width(self) -> int:
+        return self.shape[1] + 2 * self.pad
+
+    def base_index(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Flat indices of (rows, cols); cells beyond the border are clamped into it (where
+        any offset within the window still reads 0)."""
+        h = self.pad // 2
+        r = np.clip(rows + self.pad, h, self.shape[0] + 2 * self.pad - 1 - h)
+        c = np.clip(cols + self.pad, h, self.shape[1] + 2 * self.pad - 1 - h)
+        return r * self.width + c
+
+
+@dataclass(frozen=True)
+class CorrelativeMatch:
+    T_target_source: np.ndarray  # best pose (x, y, yaw)
+    score: float  # mean likelihood of the query points at the best pose, in [0, 1]
+    evaluated_blocks: int  # blocks expanded by the branch and bound
+
+
+def _cells(grid: LikelihoodGrid, points_xy: np.ndarray, thetas: np.ndarray,
+           T_centre: np.ndarray) -> np.ndarray:
+    """(M, N) flat base indices of the points under each rotation about the centre pose."""
+    a = T_centre[2] + thetas[:, None]  # (M, 1)
+    c, s = np.cos(a), np.sin(a)
+    x = c * points_xy[None, :, 0] - s * points_xy[None, :, 1] + T_centre[0]
+    y = s * points_xy[None, :, 0] + c * points_xy[None, :, 1] + T_centre[1]
+    cols = np.round((x - grid.origin_xy[0]) / grid.resolution_m).astype(np.int64)
+    rows = np.round((y - grid.origin_xy[1]) / grid.resolution_m).astype(np.int64)
+    return grid.base_index(rows, cols)
+
+
+def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
+          window_xy_m: float, window_theta_rad: float, theta_step_rad: float,
+          min_score: float = 0.0, max_blocks: int = 512) -> CorrelativeMatch:
+    """Best pose of ``points_xy`` (source frame) on ``grid`` within the window around
+    ``T_centre`` (target frame): exhaustive in effect, by branch and bound over blocks.
+    Blocks whose bound is below ``min_score`` are never expanded (Hess et al.: a match that
+    could not be accepted need not be found); the score is then below ``min_score``. At most
+    ``max_blocks`` blocks (the highest bounds) are expanded, which bounds the time in
+    self-similar places where the bounds of many blocks are high."""
+    pts = np.asarray(points_xy, float).reshape(-1, 2)
+    T_centre = np.asarray(T_centre, float)
+    k, res, W = grid.block_cells, grid.resolution_m, grid.width
+    n_theta = int(np.ceil(window_theta_rad / theta_step_rad))
+    thetas = np.arange(-n_theta, n_theta + 1) * theta_step_rad
+    base = _cells(grid, pts, thetas, T_centre)  # (M, N)
+    n_blocks = int(np.ceil(window_xy_m / (k * res)))
+    starts = np.arange(-n_blocks, n_blocks + 1) * k - k // 2  # block starts, centred window
+    ob_r, ob_c = (a.ravel() for a in np.meshgrid(starts, starts, indexing="ij"))  # (B,)
+    # level 1: bound of every (rotation, block), the mean over points of the block maxima
+    bound = np.take(grid.coarse, base[:, None, :] + (ob_r * W + ob_c)[None, :, None]
+                    ).mean(axis=2)  # (M, B)
+    order = np.argsort(bound, axis=None)[::-1][:max_blocks]
+    fr, fc = (a.ravel() for a in np.meshgrid(np.arange(k), np.arange(k), indexing="ij"))
+    best_score, best = -1.0, (0, 0, 0)
+    done = 0
+    while done < len(order) and bound.flat[order[done]] > max(best_score, min_score):
+        batch = order[done:done + _BATCH_BLOCKS]
+        done += len(batch)
+        m, b = np.unravel_index(batch, bound.shape)
+        dr = ob_r[b][:, None] + fr[None, :]  # (nb, k^2)
+        dc = ob_c[b][:, None] + fc[None, :]
+        score = np.take(grid.fine, base[m][:, None, :] + (dr * W + dc)[:, :, None]
+                        ).mean(axis=2)  # (nb, k^2)
+        top = np.unravel_index(int(np.argmax(score)), score.shape)
+        if score[top] > best_score:
+            best_score = float(score[top])
+            best = (int(m[top[0]]), int(dr[top]), int(dc[top]))
+    m, dr, dc = best
+    # T = (t_centre + offset, theta_centre + theta_m): the offset is in the target frame
+    T = np.array([T_centre[0] + dc * res, T_centre[1] + dr * res, T_centre[2] + thetas[m]])
+    T[2] = (T[2] + np.pi) % (2 * np.pi) - np.pi
+    return CorrelativeMatch(T, best_score, done)
