@@ -120,7 +120,7 @@ class LoopClosureConfig(_Section):
     exclude_recent: int = Field(30, ge=1)  # [keyframes]
     search_every: int = Field(2, ge=1)  # [keyframes]
     max_candidates: int = Field(2, ge=1)  # verified per search
-    # position window r = window_base_m + window_growth * distance since the last closure
+    # drift window r_ij = window_base_m + window_growth * D_ij, D_ij the graph chain length [m]
     window_base_m: float = Field(3.0, gt=0.0)  # [m]
     window_growth: float = Field(0.1, ge=0.0)  # [m per m travelled]
     # Scan Context descriptor (Kim & Kim, IROS 2018) of the local map of the last keyframes
@@ -143,6 +143,9 @@ class LoopClosureConfig(_Section):
     csm_query_voxel_m: float = Field(0.15, gt=0.0)  # query points thinned to this [m]
     csm_max_points: int = Field(150, ge=10)  # ... and to at most this many (even stride)
     csm_min_score: float = Field(0.5, ge=0.0, le=1.0)  # mean likelihood of the query points
+    # ratio test (Lowe 2004) as evidence: the best peak must explain this many query points
+    # more than the second-best peak beyond the ICP basin (correspondence_m), N (s1 - s2) [points]
+    csm_min_evidence_points: float = Field(3.0, ge=0.0)
     # ICP refinement and acceptance
     correspondence_m: float = Field(0.5, gt=0.0)  # first loop ICP distance [m] (halved per stage)
     icp_stages: int = Field(3, ge=1)

@@ -73,6 +73,14 @@ class CorrelativeMatch:
     T_target_source: np.ndarray  # best pose (x, y, yaw)
     score: float  # mean likelihood of the query points at the best pose, in [0, 1]
     evaluated_blocks: int  # blocks expanded by the branch and bound
+    # best score found farther than the exclusion radius from the best pose (a lower bound of
+    # the second peak, exact whenever it reaches ``ambiguity * score``; 0 if none was found)
+    second_score: float = 0.0
+
+    @property
+    def ambiguity(self) -> float:
+        """second-best peak / best peak: near 1 in a symmetric corridor (two places alike)."""
+        return self.second_score / self.score if self.score > 0 else 1.0
 
 
 def _cells(grid: LikelihoodGrid, points_xy: np.ndarray, thetas: np.ndarray,
@@ -87,15 +95,37 @@ def _cells(grid: LikelihoodGrid, points_xy: np.ndarray, thetas: np.ndarray,
     return grid.base_index(rows, cols)
 
 
+def _expand(grid: LikelihoodGrid, base: np.ndarray, blocks: np.ndarray, bound_shape,
+            ob_r: np.ndarray, ob_c: np.ndarray, fr: np.ndarray, fc: np.ndarray):
+    """Fine scores of the k^2 translations of each block: per block its best
+    (score, rotation index, row offset, col offset), each (nb,)."""
+    m, b = np.unravel_index(blocks, bound_shape)
+    dr = ob_r[b][:, None] + fr[None, :]  # (nb, k^2)
+    dc = ob_c[b][:, None] + fc[None, :]
+    score = np.take(grid.fine, base[m][:, None, :] + (dr * grid.width + dc)[:, :, None]
+                    ).mean(axis=2)  # (nb, k^2)
+    top = np.argmax(score, axis=1)
+    rows = np.arange(len(blocks))
+    return score[rows, top], m, dr[rows, top], dc[rows, top]
+
+
 def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
           window_xy_m: float, window_theta_rad: float, theta_step_rad: float,
-          min_score: float = 0.0, max_blocks: int = 512) -> CorrelativeMatch:
+          min_score: float = 0.0, max_blocks: int = 512, exclusion_m: float = 0.5,
+          second_margin: float | None = None) -> CorrelativeMatch:
     """Best pose of ``points_xy`` (source frame) on ``grid`` within the window around
     ``T_centre`` (target frame): exhaustive in effect, by branch and bound over blocks.
     Blocks whose bound is below ``min_score`` are never expanded (Hess et al.: a match that
     could not be accepted need not be found); the score is then below ``min_score``. At most
     ``max_blocks`` blocks (the highest bounds) are expanded, which bounds the time in
-    self-similar places where the bounds of many blocks are high."""
+    self-similar places where the bounds of many blocks are high.
+
+    Second peak (the ratio test of Lowe 2004 applied to scan matching, as in Olson's
+    correlative matcher, where a second distinct maximum as good as the first means the match
+    is ambiguous): after the best pose is found, the branch and bound continues over the blocks
+    farther than ``exclusion_m`` from it whose bound exceeds ``score - second_margin``, and stops
+    as soon as one of them reaches that score (ambiguous) or no bound does (unambiguous). With
+    ``second_margin = None`` nothing beyond the best is searched."""
     pts = np.asarray(points_xy, float).reshape(-1, 2)
     T_centre = np.asarray(T_centre, float)
     k, res, W = grid.block_cells, grid.resolution_m, grid.width
@@ -110,22 +140,53 @@ def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
                     ).mean(axis=2)  # (M, B)
     order = np.argsort(bound, axis=None)[::-1][:max_blocks]
     fr, fc = (a.ravel() for a in np.meshgrid(np.arange(k), np.arange(k), indexing="ij"))
+    expanded = []  # per batch: (score, m, dr, dc) of each block's best translation
     best_score, best = -1.0, (0, 0, 0)
     done = 0
     while done < len(order) and bound.flat[order[done]] > max(best_score, min_score):
         batch = order[done:done + _BATCH_BLOCKS]
         done += len(batch)
-        m, b = np.unravel_index(batch, bound.shape)
-        dr = ob_r[b][:, None] + fr[None, :]  # (nb, k^2)
-        dc = ob_c[b][:, None] + fc[None, :]
-        score = np.take(grid.fine, base[m][:, None, :] + (dr * W + dc)[:, :, None]
-                        ).mean(axis=2)  # (nb, k^2)
-        top = np.unravel_index(int(np.argmax(score)), score.shape)
-        if score[top] > best_score:
-            best_score = float(score[top])
-            best = (int(m[top[0]]), int(dr[top]), int(dc[top]))
+        sc, m, dr, dc = _expand(grid, base, batch, bound.shape, ob_r, ob_c, fr, fc)
+        expanded.append((sc, dr, dc))
+        top = int(np.argmax(sc))
+        if sc[top] > best_score:
+            best_score, best = float(sc[top]), (int(m[top]), int(dr[top]), int(dc[top]))
     m, dr, dc = best
+    second = 0.0
+    if second_margin is not None and best_score >= min_score:
+        second = _second_peak(grid, base, bound, order, done, expanded, (dr, dc),
+                              best_score - second_margin, exclusion_m / res,
+                              (ob_r, ob_c, fr, fc))
     # T = (t_centre + offset, theta_centre + theta_m): the offset is in the target frame
     T = np.array([T_centre[0] + dc * res, T_centre[1] + dr * res, T_centre[2] + thetas[m]])
     T[2] = (T[2] + np.pi) % (2 * np.pi) - np.pi
-    return CorrelativeMatch(T, best_score, done)
+    return CorrelativeMatch(T, best_score, done, second)
+
+
+def _second_peak(grid, base, bound, order, done, expanded, best_rc, target, excl_cells,
+                 offsets) -> float:
+    """Best score farther than ``excl_cells`` from ``best_rc``: from the blocks already
+    expanded, then more blocks in bound order until one reaches ``target`` or no bound can."""
+    ob_r, ob_c, fr, fc = offsets
+    r0, c0 = best_rc
+    second = 0.0
+    for sc, dr, dc in expanded:
+        far = np.hypot(dr - r0, dc - c0) > excl_cells
+        if far.any():
+            second = max(second, float(sc[far].max()))
+    half = grid.block_cells / 2.0
+    rest = order[done:]
+    _, b = np.unravel_index(rest, bound.shape)
+    far = np.hypot(ob_r[b] + half - r0, ob_c[b] + half - c0) > excl_cells + half
+    rest = rest[far & (bound.flat[rest] > max(second, target))]
+    for start in range(0, len(rest), _BATCH_BLOCKS):
+        if second >= target:
+            break
+        batch = rest[start:start + _BATCH_BLOCKS]
+        if bound.flat[batch[0]] <= max(second, target):
+            break
+        sc, _, dr, dc = _expand(grid, base, batch, bound.shape, ob_r, ob_c, fr, fc)
+        far = np.hypot(dr - r0, dc - c0) > excl_cells
+        if far.any():
+            second = max(second, float(sc[far].max()))
+    return second

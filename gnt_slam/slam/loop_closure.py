@@ -2,16 +2,22 @@
 
 For keyframe j (every ``search_every`` keyframes):
   1. describe: a Scan Context of the local map of the last keyframes (slam/scan_context.py);
-  2. candidates: the keyframes older than ``exclude_recent`` that (a) are nearest in ring key
-     anywhere in the map, or (b) lie within a position window around the estimate whose radius
-     grows with the distance travelled since the last accepted closure,
-     r = window_base_m + window_growth * d, because drift grows with d; both ranked by
-     descriptor distance, at most ``max_candidates``;
+  2. candidates: the keyframes older than ``exclude_recent`` that are nearest in ring key
+     anywhere in the map or lie near the estimate, ranked by descriptor distance, at most
+     ``max_candidates``, kept only if a correction within the drift window could bring them
+     together: the window radius r_ij = window_base_m + window_growth * D_ij grows with D_ij,
+     the length of the shortest chain of the graph between i and j (along the trajectory, or
+     along it to an accepted closure, across, and along again), because the relative error of
+     two poses grows with the odometry/ICP chain that links them, not with their index gap;
   3. verify: the correlative scan matcher (slam/correlative.py) over +-csm_window_xy_m and
      +-csm_window_theta_rad on the likelihood grid of the candidate's submap (keyframes
      i-w .. i+w), then point-to-plane ICP from that pose for the final estimate and its
      covariance from the data (slam/icp.py); accept on score, fitness, RMSE, overlap and a
-     non-degenerate match;
+     non-degenerate, unambiguous match (the second-best correlative peak farther than the
+     ICP basin, ``correspondence_m``, must be worse than the best by the likelihood of at least
+     ``csm_min_evidence_points`` query points, N (s1 - s2) >= n_min: in a symmetric corridor two
+     places score alike and nothing tells them apart) whose correction of the estimate lies
+     inside the drift window;
   4. agree: a verified closure is only handed to the graph when it is pairwise consistent with
      another verified closure (slam/consistency.py).
 """
@@ -46,6 +52,8 @@ class LoopVerdict(StrEnum):
     HIGH_RMSE = "high_rmse"
     LOW_OVERLAP = "low_overlap"
     DEGENERATE = "degenerate"  # a direction unobservable (symmetric corridor): never trusted
+    AMBIGUOUS = "ambiguous"  # a second, distinct correlative peak nearly as good
+    OUTSIDE_WINDOW = "outside_window"  # the correction is larger than the drift could be
 
 
 @dataclass
@@ -58,6 +66,7 @@ class LoopCheck:
     score: float
     result: IcpResult | None = None
     overlap: float = 0.0
+    ambiguity: float = 0.0
 
 
 # submap(indices, frame) -> points of those keyframes in the frame of keyframe ``frame``
@@ -85,18 +94,39 @@ class LoopCloser:
         return desc
 
     # --- 2. candidates -------------------------------------------------------------------
+    def drift_radius_m(self, j: int, old: np.ndarray, travel_m: np.ndarray) -> np.ndarray:
+        """r_ij = window_base_m + window_growth * D_ij for the old keyframes ``old`` (module
+        docstring, step 2); D_ij is the chain length along the trajectory or via one accepted
+        closure, whichever is shorter (vectorised over ``old`` and the closures)."""
+        cfg = self.config
+        t_i, t_j = travel_m[old], travel_m[j]
+        chain_m = t_j - t_i
+        acc = self.consistency.accepted
+        if acc:
+            ci = travel_m[np.array([c.i for c in acc])]
+            cj = travel_m[np.array([c.j for c in acc])]
+            via = np.minimum(np.abs(t_i[:, None] - ci) + np.abs(t_j - cj),
+                             np.abs(t_i[:, None] - cj) + np.abs(t_j - ci))
+            chain_m = np.minimum(chain_m, via.min(axis=1))
+        return cfg.window_base_m + cfg.window_growth * chain_m
+
     def candidates(self, j: int, desc: np.ndarray, poses_map: np.ndarray,
-                   distance_since_closure_m: float) -> list[PlaceMatch]:
+                   travel_m: np.ndarray) -> list[tuple[PlaceMatch, float]]:
+        """(place match, drift radius r_ij) of the candidates worth verifying."""
         cfg = self.config
         n_old = j - cfg.exclude_recent
         if n_old <= 0:
             return []
-        found = self.places.query(desc, cfg.descriptor_neighbours, max_key=n_old - 1)
-        radius_m = cfg.window_base_m + cfg.window_growth * distance_since_closure_m
         d_m = np.hypot(*(poses_map[:n_old, :2] - poses_map[j, :2]).T)
-        near = np.flatnonzero(d_m <= radius_m)
-        if len(near):  # the best few by descriptor among those in the window
-            found += self.places.distance_to(desc, near)
+        radius_m = self.drift_radius_m(j, np.arange(n_old), travel_m)
+        # the correlative window centres on the estimate or on keyframe i, so a correction
+        # of at most r_ij is reachable only if d_ij - window <= r_ij
+        reachable = d_m - cfg.csm_window_xy_m <= radius_m
+        found = [m for m in self.places.query(desc, cfg.descriptor_neighbours, max_key=n_old - 1)
+                 if reachable[m.key]]
+        near = np.flatnonzero(reachable & (d_m <= radius_m))
+        if len(near):  # the best few by descriptor among those near the estimate
+            found += self.places.distance_to(desc, near, cfg.descriptor_neighbours)
         good = sorted((m for m in found if m.distance <= cfg.max_descriptor_distance),
                       key=lambda m: m.distance)
         picked: list[PlaceMatch] = []
@@ -105,12 +135,13 @@ class LoopCloser:
                 picked.append(m)
             if len(picked) == cfg.max_candidates:
                 break
-        return picked
+        return [(m, float(radius_m[m.key])) for m in picked]
 
     # --- 3. verify -----------------------------------------------------------------------
     def verify(self, i: int, j: int, points_j_xy: np.ndarray, T_i_j_estimate: np.ndarray,
-               place_yaw_rad: float, submap: SubmapFn) -> LoopCheck:
-        """Correlative search then ICP of keyframe j's points on the submap of i."""
+               place_yaw_rad: float, submap: SubmapFn, radius_m: float = np.inf) -> LoopCheck:
+        """Correlative search then ICP of keyframe j's points on the submap of i; the
+        correction of the estimate must stay within ``radius_m`` (the drift window)."""
         cfg = self.config
         grid, target_xy = self._grid(i, submap)
         query_xy = voxel_downsample(points_j_xy, cfg.csm_query_voxel_m)
@@ -125,11 +156,15 @@ class LoopCloser:
             yaws.append(place_yaw_rad)
         best = max((match(grid, query_xy, np.array([xy[0], xy[1], yaw]), cfg.csm_window_xy_m,
                           cfg.csm_window_theta_rad, cfg.csm_theta_step_rad, cfg.csm_min_score,
-                          cfg.csm_max_blocks)
+                          cfg.csm_max_blocks, exclusion_m=cfg.correspondence_m,
+                          second_margin=cfg.csm_min_evidence_points / len(query_xy))
                     for yaw in yaws),
                    key=lambda m: m.score)
         if best.score < cfg.csm_min_score:
             return self._record(LoopCheck(i, j, LoopVerdict.LOW_SCORE, best.score))
+        if (best.score - best.second_score) * len(query_xy) < cfg.csm_min_evidence_points:
+            return self._record(LoopCheck(i, j, LoopVerdict.AMBIGUOUS, best.score,
+                                          ambiguity=best.ambiguity))
         ic = self.icp
         result = register_planar(
             points_j_xy, target_xy, best.T_target_source,
@@ -141,9 +176,14 @@ class LoopCloser:
         overlap = overlap_fraction(points_j_xy, target_xy, result.T_target_source,
                                    cfg.overlap_radius_m)
         verdict = self._verdict(result, overlap)
-        log.debug("loop %d-%d: %s score=%.2f fit=%.2f rmse=%.3f ov=%.2f", i, j, verdict,
-                  best.score, result.fitness, result.rmse_m, overlap)
-        return self._record(LoopCheck(i, j, verdict, best.score, result, overlap))
+        correction_m = float(np.hypot(*(result.T_target_source[:2] - T_i_j_estimate[:2])))
+        if verdict is LoopVerdict.VERIFIED and correction_m > radius_m:
+            verdict = LoopVerdict.OUTSIDE_WINDOW
+        log.debug("loop %d-%d: %s score=%.2f amb=%.2f fit=%.2f rmse=%.3f ov=%.2f corr=%.2f/%.2f",
+                  i, j, verdict, best.score, best.ambiguity, result.fitness, result.rmse_m,
+                  overlap, correction_m, radius_m)
+        return self._record(LoopCheck(i, j, verdict, best.score, result, overlap,
+                                      best.ambiguity))
 
     def _verdict(self, result: IcpResult, overlap: float) -> LoopVerdict:
         cfg = self.config
@@ -180,17 +220,16 @@ class LoopCloser:
 
     # --- the whole step ------------------------------------------------------------------
     def search(self, j: int, points_j_xy: np.ndarray, poses_map: np.ndarray,
-               travel_m: np.ndarray, distance_since_closure_m: float,
-               submap: SubmapFn) -> list[Closure]:
+               travel_m: np.ndarray, submap: SubmapFn) -> list[Closure]:
         """Steps 1-4 for keyframe j; returns the closures accepted now."""
         desc = self.describe(j, submap)
         if j % self.config.search_every:
             return []
         accepted: list[Closure] = []
-        for cand in self.candidates(j, desc, poses_map, distance_since_closure_m):
+        for cand, radius_m in self.candidates(j, desc, poses_map, travel_m):
             i = cand.key
             check = self.verify(i, j, points_j_xy, between(poses_map[i], poses_map[j]),
-                                cand.yaw_rad, submap)
+                                cand.yaw_rad, submap, radius_m)
             if check.verdict is not LoopVerdict.VERIFIED:
                 continue
             closure = Closure(i, j, check.result.T_target_source, check.result.covariance,

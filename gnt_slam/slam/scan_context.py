@@ -53,10 +53,12 @@ def shifted_distances(query: np.ndarray, candidates: np.ndarray) -> tuple[np.nda
     S = query.shape[1]
     shifts = np.arange(S)
     cols = (np.arange(S)[None, :] + shifts[:, None]) % S  # (shift, k): column k + s
-    rolled = candidates[:, :, cols]  # (K, R, shift, S): D_c[:, k + s]
-    q_norm = np.linalg.norm(query, axis=0)  # (S,)
-    c_norm = np.linalg.norm(rolled, axis=1)  # (K, shift, S)
-    dot = np.einsum("rk,nrsk->nsk", query, rolled)
+    q_norm = np.sqrt((query * query).sum(axis=0))  # (S,)
+    c_norm = np.sqrt((candidates * candidates).sum(axis=1))[:, cols]  # (K, shift, S)
+    # dot[n, s, k] = sum_r query[r, k] candidates[n, r, k + s]: one matrix product per pair of
+    # columns, then gathered by shift
+    all_dots = np.einsum("rk,nrl->nkl", query, candidates)  # (K, S_q, S_c)
+    dot = all_dots[:, np.arange(S)[None, :], cols]  # (K, shift, S)
     both = (q_norm[None, None, :] > 0) & (c_norm > 0)
     cos = np.where(both, dot / np.maximum(q_norm[None, None, :] * c_norm, 1e-12), 0.0)
     n_cols = np.maximum(both.sum(axis=2), 1)  # columns occupied in both (Kim & Kim, eq. 2)
@@ -73,6 +75,7 @@ class PlaceIndex:
         self.rings, self.sectors, self.radius_m = rings, sectors, radius_m
         self.keys: list[int] = []
         self._descs: list[np.ndarray] = []
+        self._ring_keys = np.zeros((0, rings))
         self._tree: cKDTree | None = None
         self._tree_size = 0
 
@@ -85,6 +88,11 @@ class PlaceIndex:
     def add(self, key: int, desc: np.ndarray) -> None:
         self.keys.append(int(key))
         self._descs.append(desc)
+        if len(self._ring_keys) < len(self.keys):  # amortised growth of the (n, rings) array
+            grown = np.zeros((max(64, 2 * len(self._ring_keys)), self.rings))
+            grown[:len(self._ring_keys)] = self._ring_keys
+            self._ring_keys = grown
+        self._ring_keys[len(self.keys) - 1] = ring_key(desc)
 
     def descriptor(self, key: int) -> np.ndarray | None:
         try:
@@ -98,7 +106,7 @@ class PlaceIndex:
         if n_old == 0:
             return []
         if self._tree is None or self._tree_size != len(self.keys):
-            self._tree = cKDTree(np.array([ring_key(d) for d in self._descs]))
+            self._tree = cKDTree(self._ring_keys[:len(self.keys)])
             self._tree_size = len(self.keys)
         # over-fetch, then keep only old-enough entries (keys are added in increasing order)
         k = min(len(self.keys), neighbours + len(self.keys) - n_old)
@@ -112,12 +120,18 @@ class PlaceIndex:
         order = np.argsort(dist)
         return [PlaceMatch(self.keys[idx[o]], float(dist[o]), float(yaw[o])) for o in order]
 
-    def distance_to(self, desc: np.ndarray, keys: np.ndarray) -> list[PlaceMatch]:
-        """Full distances of the query to the given database keys (position-window candidates)."""
+    def distance_to(self, desc: np.ndarray, keys: np.ndarray,
+                    neighbours: int | None = None) -> list[PlaceMatch]:
+        """Full distances of the query to the given database keys (position-window candidates);
+        with ``neighbours``, only to that many of them nearest in ring key (vectorised)."""
         pos = {k: n for n, k in enumerate(self.keys)}
         keys = [int(k) for k in keys if int(k) in pos]
         if not keys:
             return []
+        if neighbours is not None and len(keys) > neighbours:
+            rk = self._ring_keys[[pos[k] for k in keys]]
+            d2 = ((rk - ring_key(desc)) ** 2).sum(axis=1)
+            keys = [keys[n] for n in np.argpartition(d2, neighbours)[:neighbours]]
         dist, shift = shifted_distances(desc, np.stack([self._descs[pos[k]] for k in keys]))
         yaw = shift * (2 * np.pi / self.sectors)
         return [PlaceMatch(k, float(d), float(y)) for k, d, y in zip(keys, dist, yaw, strict=True)]

@@ -48,7 +48,6 @@ class SlamMapper(KeyframeMapperBase):
         be = config.back_end
         self._robust = (be.robust_kernel, be.robust_k)
         self._travel_m: list[float] = []  # odometry path length at each keyframe
-        self._travel_at_closure_m = 0.0
         self._needs_rebuild = False
 
     @property
@@ -141,11 +140,8 @@ class SlamMapper(KeyframeMapperBase):
         poses = np.array([k.T_map_robot for k in self.keyframes])
         with self._timed("loop_search"):
             closures = self.loops.search(kf.index, kf.points_robot_xy, poses,
-                                         np.asarray(self._travel_m),
-                                         self._travel_m[-1] - self._travel_at_closure_m,
-                                         self._submap)
+                                         np.asarray(self._travel_m), self._submap)
         if closures:
-            self._travel_at_closure_m = self._travel_m[-1]
             with self._timed("isam2"):
                 self._add_closures(closures)
             self._refresh_estimates()
