@@ -140,6 +140,9 @@ class LoopClosureConfig(_Section):
     csm_window_xy_m: float = Field(3.0, gt=0.0)  # translation half-window [m]
     csm_window_theta_rad: float = Field(0.35, gt=0.0)  # rotation half-window [rad] (20 deg)
     csm_theta_step_rad: float = Field(0.00873, gt=0.0)  # rotation step [rad] (0.5 deg)
+    # query: the last query_keyframes keyframes in j's frame, voxelised (1: j's scan alone)
+    query_keyframes: int = Field(5, ge=1)
+    query_voxel_m: float = Field(0.05, gt=0.0)  # [m]
     csm_query_voxel_m: float = Field(0.15, gt=0.0)  # query points thinned to this [m]
     csm_max_points: int = Field(150, ge=10)  # ... and to at most this many (even stride)
     csm_min_score: float = Field(0.5, ge=0.0, le=1.0)  # mean likelihood of the query points
@@ -156,6 +159,7 @@ class LoopClosureConfig(_Section):
     # pairwise consistency (Mangelson et al., "Pairwise consistency maximization", ICRA 2018)
     consistency_probability: float = Field(0.99, gt=0.0, lt=1.0)  # chi2 gate (3 dof)
     consistency_max_gap: int = Field(60, ge=1)  # closures compared if j's differ this little
+    consistency_min_separation: int = Field(1, ge=1)  # ... and this much (independent data)
     chain_sigma_xy_m2_per_m: float = Field(0.0004, gt=0.0)  # local chain var growth [m^2/m]
     chain_sigma_theta_rad2_per_m: float = Field(0.0001, gt=0.0)  # [rad^2/m]
 

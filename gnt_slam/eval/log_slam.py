@@ -33,20 +33,52 @@ from gnt_slam.viz.slam import save_map_comparison, save_relation_errors
 log = logging.getLogger(__name__)
 
 
+def _compose_many(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Row-wise SE(2) composition A_i B_i of (n, 3) poses."""
+    c, s = np.cos(A[:, 2]), np.sin(A[:, 2])
+    return np.column_stack([A[:, 0] + c * B[:, 0] - s * B[:, 1],
+                            A[:, 1] + s * B[:, 0] + c * B[:, 1],
+                            np.arctan2(np.sin(A[:, 2] + B[:, 2]), np.cos(A[:, 2] + B[:, 2]))])
+
+
+def _between_many(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Row-wise A_i^-1 B_i of (n, 3) poses."""
+    c, s = np.cos(A[:, 2]), np.sin(A[:, 2])
+    dx, dy = B[:, 0] - A[:, 0], B[:, 1] - A[:, 1]
+    dth = np.arctan2(np.sin(B[:, 2] - A[:, 2]), np.cos(B[:, 2] - A[:, 2]))
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, dth])
+
+
 def per_scan_poses(mapper: KeyframeMapperBase, odom_poses: np.ndarray,
-                   kf_of_scan: np.ndarray) -> np.ndarray:
-    """Final pose of every scan: its latest keyframe's estimate composed with the odometry
-    increment since that keyframe, T_map_s = T_map_k (T_odom_k^-1 T_odom_s) (vectorised)."""
-    kf_map = np.array([k.T_map_robot for k in mapper.keyframes])[kf_of_scan]
-    kf_odom = np.array([k.T_odom_robot for k in mapper.keyframes])[kf_of_scan]
-    c, s = np.cos(kf_odom[:, 2]), np.sin(kf_odom[:, 2])
-    dx, dy = odom_poses[:, 0] - kf_odom[:, 0], odom_poses[:, 1] - kf_odom[:, 1]
-    inc = np.column_stack([c * dx + s * dy, -s * dx + c * dy, odom_poses[:, 2] - kf_odom[:, 2]])
-    c, s = np.cos(kf_map[:, 2]), np.sin(kf_map[:, 2])
-    x = kf_map[:, 0] + c * inc[:, 0] - s * inc[:, 1]
-    y = kf_map[:, 1] + s * inc[:, 0] + c * inc[:, 1]
-    theta = np.arctan2(np.sin(kf_map[:, 2] + inc[:, 2]), np.cos(kf_map[:, 2] + inc[:, 2]))
-    return np.column_stack([x, y, theta])
+                   kf_of_scan: np.ndarray, stamps_s: np.ndarray | None = None) -> np.ndarray:
+    """Final pose of every scan from its keyframe k's estimate and the odometry since then, with
+    the correction that the SLAM made to the odometry increment k -> k+1 spread over the scans
+    between them in proportion to time (error of odometry assumed to accrue uniformly):
+
+        D_k = (T_odom_k^-1 T_odom_k+1)^-1 (T_map_k^-1 T_map_k+1),
+        T_map_s = T_map_k (T_odom_k^-1 T_odom_s) (a_s D_k),  a_s = (t_s - t_k) / (t_k+1 - t_k),
+
+    to first order in D_k (a_s D_k scales its (x, y, theta)); a_s = 1 gives T_map_k+1 exactly.
+    Scans after the last keyframe (or without stamps) keep a_s = 0 (vectorised)."""
+    kf_map = np.array([k.T_map_robot for k in mapper.keyframes])
+    kf_odom = np.array([k.T_odom_robot for k in mapper.keyframes])
+    poses = _compose_many(kf_map[kf_of_scan],
+                          _between_many(kf_odom[kf_of_scan], odom_poses))
+    if stamps_s is None or len(kf_map) < 2:
+        return poses
+    n_kf = len(kf_map)
+    first_scan = np.searchsorted(kf_of_scan, np.arange(n_kf))  # scan that made keyframe k
+    k = kf_of_scan
+    has_next = (k < n_kf - 1) & (first_scan[np.minimum(k + 1, n_kf - 1)] < len(k))
+    D = _between_many(_between_many(kf_odom[:-1], kf_odom[1:]),
+                      _between_many(kf_map[:-1], kf_map[1:]))  # (n_kf - 1, 3)
+    t_k = stamps_s[first_scan[k]]
+    t_next = stamps_s[np.minimum(first_scan[np.minimum(k + 1, n_kf - 1)], len(k) - 1)]
+    alpha = np.where(has_next & (t_next > t_k),
+                     (stamps_s - t_k) / np.where(t_next > t_k, t_next - t_k, 1.0), 0.0)
+    alpha = np.clip(alpha, 0.0, 1.0)
+    corr = D[np.minimum(k, n_kf - 2)] * alpha[:, None]
+    return _compose_many(poses, corr)
 
 
 def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = None,
@@ -66,7 +98,8 @@ def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = N
     odom_poses = carmen.odometry_poses
     return {
         "carmen": carmen, "slam": slam, "odom": odom, "stamps_s": carmen.stamps_s,
-        "odom_poses": odom_poses, "est_poses": per_scan_poses(slam, odom_poses, kf_of_scan),
+        "odom_poses": odom_poses, "est_poses": per_scan_poses(slam, odom_poses, kf_of_scan,
+                                    carmen.stamps_s),
     }
 
 

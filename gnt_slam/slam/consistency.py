@@ -13,6 +13,11 @@ and a short chain is accurate however far the whole trajectory has drifted; so t
 not trust the drifted estimate the way a gate around the current pose would. A verified closure
 is accepted once it is consistent (e^T S^-1 e <= chi2.ppf(p, 3)) with another verified closure
 of a different current keyframe within ``consistency_max_gap`` keyframes; until then it waits.
+
+The test assumes the two closures' errors independent (S adds their covariances), so the partner
+must come from other data: its query local map must not share keyframes with this one
+(|j1 - j2| >= ``consistency_min_separation``). Two closures computed from nearly the same points
+agree whether they are right or wrong (an aliased corridor matched twice): not two witnesses.
 """
 
 from __future__ import annotations
@@ -74,7 +79,8 @@ class ConsistencyFilter:
         gap = self.config.consistency_max_gap
         self.pending = [c for c in self.pending if closure.j - c.j <= gap]
         recent = [c for c in self.accepted if closure.j - c.j <= gap]
-        others = [c for c in self.pending + recent if c.j != closure.j]
+        sep = self.config.consistency_min_separation  # independent data: disjoint queries
+        others = [c for c in self.pending + recent if abs(c.j - closure.j) >= sep]
         agree = [c for c in others
                  if cycle_mahalanobis2(c, closure, poses_map, travel_m, self.config) <= self.gate]
         if not agree:

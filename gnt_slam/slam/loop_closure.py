@@ -67,6 +67,8 @@ class LoopCheck:
     result: IcpResult | None = None
     overlap: float = 0.0
     ambiguity: float = 0.0
+    correction: np.ndarray | None = None  # T_i_j(estimate)^-1 T_i_j(match), (x, y, theta)
+    radius_m: float = np.inf  # the drift window it was judged in
 
 
 # submap(indices, frame) -> points of those keyframes in the frame of keyframe ``frame``
@@ -177,13 +179,15 @@ class LoopCloser:
                                    cfg.overlap_radius_m)
         verdict = self._verdict(result, overlap)
         correction_m = float(np.hypot(*(result.T_target_source[:2] - T_i_j_estimate[:2])))
+        correction = between(T_i_j_estimate, result.T_target_source)
+        correction[2] = wrap_angle(correction[2])
         if verdict is LoopVerdict.VERIFIED and correction_m > radius_m:
             verdict = LoopVerdict.OUTSIDE_WINDOW
         log.debug("loop %d-%d: %s score=%.2f amb=%.2f fit=%.2f rmse=%.3f ov=%.2f corr=%.2f/%.2f",
                   i, j, verdict, best.score, best.ambiguity, result.fitness, result.rmse_m,
                   overlap, correction_m, radius_m)
         return self._record(LoopCheck(i, j, verdict, best.score, result, overlap,
-                                      best.ambiguity))
+                                      best.ambiguity, correction, radius_m))
 
     def _verdict(self, result: IcpResult, overlap: float) -> LoopVerdict:
         cfg = self.config
@@ -226,7 +230,12 @@ class LoopCloser:
         if j % self.config.search_every:
             return []
         accepted: list[Closure] = []
-        for cand, radius_m in self.candidates(j, desc, poses_map, travel_m):
+        cands = self.candidates(j, desc, poses_map, travel_m)
+        if cands and self.config.query_keyframes > 1:  # the query: a local map of the last
+            n = self.config.query_keyframes  # keyframes in j's frame (a short, accurate chain)
+            points_j_xy = voxel_downsample(submap(range(j - n + 1, j + 1), j),
+                                           self.config.query_voxel_m)
+        for cand, radius_m in cands:
             i = cand.key
             check = self.verify(i, j, points_j_xy, between(poses_map[i], poses_map[j]),
                                 cand.yaw_rad, submap, radius_m)
