@@ -120,9 +120,11 @@ class LoopClosureConfig(_Section):
     exclude_recent: int = Field(30, ge=1)  # [keyframes]
     search_every: int = Field(2, ge=1)  # [keyframes]
     max_candidates: int = Field(2, ge=1)  # verified per search
-    # drift window r_ij = window_base_m + window_growth * D_ij, D_ij the graph chain length [m]
+    # drift window r_ij = window_base_m + window_growth * s * alpha3 * D_ij: D_ij the graph chain
+    # length [m], s alpha3 the odometry's translational noise per metre with the scale s that is
+    # estimated from the data (OdometryConfig), window_growth its multiple [-]
     window_base_m: float = Field(3.0, gt=0.0)  # [m]
-    window_growth: float = Field(0.1, ge=0.0)  # [m per m travelled]
+    window_growth: float = Field(2.0, ge=0.0)  # [-] two odometry sigmas per metre
     # Scan Context descriptor (Kim & Kim, IROS 2018) of the local map of the last keyframes
     descriptor_keyframes: int = Field(10, ge=1)  # keyframes in the descriptor's local map
     descriptor_rings: int = Field(20, ge=2)

@@ -5,10 +5,13 @@ For keyframe j (every ``search_every`` keyframes):
   2. candidates: the keyframes older than ``exclude_recent`` that are nearest in ring key
      anywhere in the map or lie near the estimate, ranked by descriptor distance, at most
      ``max_candidates``, kept only if a correction within the drift window could bring them
-     together: the window radius r_ij = window_base_m + window_growth * D_ij grows with D_ij,
+     together: the window radius r_ij = window_base_m + g D_ij grows with D_ij,
      the length of the shortest chain of the graph between i and j (along the trajectory, or
      along it to an accepted closure, across, and along again), because the relative error of
      two poses grows with the odometry/ICP chain that links them, not with their index gap;
+     the rate g = window_growth * s * alpha3 follows the odometry's own translational noise per
+     metre, with the noise scale s estimated from the data (odometry_noise.py), so a robot with
+     good odometry searches a small window and a log with poor odometry a wide one;
   3. verify: the correlative scan matcher (slam/correlative.py) over +-csm_window_xy_m and
      +-csm_window_theta_rad on the likelihood grid of the candidate's submap (keyframes
      i-w .. i+w), then point-to-plane ICP from that pose for the final estimate and its
@@ -96,8 +99,9 @@ class LoopCloser:
         return desc
 
     # --- 2. candidates -------------------------------------------------------------------
-    def drift_radius_m(self, j: int, old: np.ndarray, travel_m: np.ndarray) -> np.ndarray:
-        """r_ij = window_base_m + window_growth * D_ij for the old keyframes ``old`` (module
+    def drift_radius_m(self, j: int, old: np.ndarray, travel_m: np.ndarray,
+                       drift_rate: float) -> np.ndarray:
+        """r_ij = window_base_m + drift_rate * D_ij for the old keyframes ``old`` (module
         docstring, step 2); D_ij is the chain length along the trajectory or via one accepted
         closure, whichever is shorter (vectorised over ``old`` and the closures)."""
         cfg = self.config
@@ -110,17 +114,17 @@ class LoopCloser:
             via = np.minimum(np.abs(t_i[:, None] - ci) + np.abs(t_j - cj),
                              np.abs(t_i[:, None] - cj) + np.abs(t_j - ci))
             chain_m = np.minimum(chain_m, via.min(axis=1))
-        return cfg.window_base_m + cfg.window_growth * chain_m
+        return cfg.window_base_m + drift_rate * chain_m
 
     def candidates(self, j: int, desc: np.ndarray, poses_map: np.ndarray,
-                   travel_m: np.ndarray) -> list[tuple[PlaceMatch, float]]:
+                   travel_m: np.ndarray, drift_rate: float) -> list[tuple[PlaceMatch, float]]:
         """(place match, drift radius r_ij) of the candidates worth verifying."""
         cfg = self.config
         n_old = j - cfg.exclude_recent
         if n_old <= 0:
             return []
         d_m = np.hypot(*(poses_map[:n_old, :2] - poses_map[j, :2]).T)
-        radius_m = self.drift_radius_m(j, np.arange(n_old), travel_m)
+        radius_m = self.drift_radius_m(j, np.arange(n_old), travel_m, drift_rate)
         # the correlative window centres on the estimate or on keyframe i, so a correction
         # of at most r_ij is reachable only if d_ij - window <= r_ij
         reachable = d_m - cfg.csm_window_xy_m <= radius_m
@@ -224,13 +228,14 @@ class LoopCloser:
 
     # --- the whole step ------------------------------------------------------------------
     def search(self, j: int, points_j_xy: np.ndarray, poses_map: np.ndarray,
-               travel_m: np.ndarray, submap: SubmapFn) -> list[Closure]:
-        """Steps 1-4 for keyframe j; returns the closures accepted now."""
+               travel_m: np.ndarray, submap: SubmapFn, drift_rate: float) -> list[Closure]:
+        """Steps 1-4 for keyframe j; returns the closures accepted now. ``drift_rate``: the
+        window's growth per metre of chain [m/m] (module docstring, step 2)."""
         desc = self.describe(j, submap)
         if j % self.config.search_every:
             return []
         accepted: list[Closure] = []
-        cands = self.candidates(j, desc, poses_map, travel_m)
+        cands = self.candidates(j, desc, poses_map, travel_m, drift_rate)
         if cands and self.config.query_keyframes > 1:  # the query: a local map of the last
             n = self.config.query_keyframes  # keyframes in j's frame (a short, accurate chain)
             points_j_xy = voxel_downsample(submap(range(j - n + 1, j + 1), j),

@@ -139,8 +139,10 @@ class SlamMapper(KeyframeMapperBase):
     def _after_keyframe(self, kf: Keyframe) -> None:
         poses = np.array([k.T_map_robot for k in self.keyframes])
         with self._timed("loop_search"):
+            drift_rate = (self.config.loop_closure.window_growth * self.odometry_noise.scale
+                          * self.config.odometry.alpha3)  # [m/m], loop_closure.py step 2
             closures = self.loops.search(kf.index, kf.points_robot_xy, poses,
-                                         np.asarray(self._travel_m), self._submap)
+                                         np.asarray(self._travel_m), self._submap, drift_rate)
         if closures:
             with self._timed("isam2"):
                 self._add_closures(closures)
