@@ -12,9 +12,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gnt_slam.config import GntSlamConfig
 from gnt_slam.determinism import pin_to_one_core
-from gnt_slam.eval.log_slam import process_log
+
+pin_to_one_core()  # before GTSAM and open3d load, so the run repeats bit for bit (as the CLI)
+
+from gnt_slam.config import GntSlamConfig  # noqa: E402
+from gnt_slam.eval.log_slam import process_log  # noqa: E402
 
 DEFAULT_LOG = Path(__file__).resolve().parents[1].parent / "shared/data/mit-csail.clf"
 STAGES = ("icp", "isam2", "loop_search", "map_update")
@@ -26,7 +29,6 @@ def main() -> None:
     ap.add_argument("--relations", default=None)
     ap.add_argument("--max-scans", type=int, default=None)
     args = ap.parse_args()
-    pin_to_one_core()
     t0 = time.perf_counter()
     run = process_log(Path(args.log), GntSlamConfig(), max_scans=args.max_scans, progress=False)
     wall_s = time.perf_counter() - t0
