@@ -3,7 +3,9 @@
 Writes, atomically (a temporary sibling folder renamed into place):
 trajectory_est.tum / trajectory_odom.tum (one row per laser scan, stamped with the log's
 ipc_timestamp), pose_graph.g2o, map.ply, map.pgm + map.yaml, metrics.json, config.yaml and
-figures/map.png (odometry map and SLAM map side by side, plus the pose graph).
+figures/map.png (odometry map and SLAM map side by side, plus the pose graph); with a
+relations file also relations.json (the Kümmerle et al. 2009 metric of the SLAM trajectory and of
+odometry alone, gnt_slam/eval/relations.py) and figures/relations.png (error along the log).
 """
 
 from __future__ import annotations
@@ -15,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from gnt_slam.config import GntSlamConfig, SlamConfig, load_config, save_config
+from gnt_slam.config import GntSlamConfig, load_config, save_config
+from gnt_slam.eval.relations import RelationErrors, read_relations, relation_errors
 from gnt_slam.io.carmen import LaserLayout, read_carmen
 from gnt_slam.io.g2o import write_g2o
 from gnt_slam.io.map_server import write_map_server
@@ -25,32 +28,57 @@ from gnt_slam.io.tum import write_tum
 from gnt_slam.planning.occupancy import OccupancyGrid
 from gnt_slam.slam.mappers import KeyframeMapperBase, OdometryMapper
 from gnt_slam.slam.slam_mapper import SlamMapper
-from gnt_slam.viz.slam import save_map_comparison
+from gnt_slam.viz.slam import save_map_comparison, save_relation_errors
 
 log = logging.getLogger(__name__)
 
 
+def _compose_many(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Row-wise SE(2) composition A_i B_i of (n, 3) poses."""
+    c, s = np.cos(A[:, 2]), np.sin(A[:, 2])
+    return np.column_stack([A[:, 0] + c * B[:, 0] - s * B[:, 1],
+                            A[:, 1] + s * B[:, 0] + c * B[:, 1],
+                            np.arctan2(np.sin(A[:, 2] + B[:, 2]), np.cos(A[:, 2] + B[:, 2]))])
+
+
+def _between_many(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Row-wise A_i^-1 B_i of (n, 3) poses."""
+    c, s = np.cos(A[:, 2]), np.sin(A[:, 2])
+    dx, dy = B[:, 0] - A[:, 0], B[:, 1] - A[:, 1]
+    dth = np.arctan2(np.sin(B[:, 2] - A[:, 2]), np.cos(B[:, 2] - A[:, 2]))
+    return np.column_stack([c * dx + s * dy, -s * dx + c * dy, dth])
+
+
 def per_scan_poses(mapper: KeyframeMapperBase, odom_poses: np.ndarray,
-                   kf_of_scan: np.ndarray) -> np.ndarray:
-    """Final pose of every scan: its latest keyframe's estimate composed with the odometry
-    increment since that keyframe, T_map_s = T_map_k (T_odom_k^-1 T_odom_s) (vectorised)."""
-    kf_map = np.array([k.T_map_robot for k in mapper.keyframes])[kf_of_scan]
-    kf_odom = np.array([k.T_odom_robot for k in mapper.keyframes])[kf_of_scan]
-    c, s = np.cos(kf_odom[:, 2]), np.sin(kf_odom[:, 2])
-    dx, dy = odom_poses[:, 0] - kf_odom[:, 0], odom_poses[:, 1] - kf_odom[:, 1]
-    inc = np.column_stack([c * dx + s * dy, -s * dx + c * dy, odom_poses[:, 2] - kf_odom[:, 2]])
-    c, s = np.cos(kf_map[:, 2]), np.sin(kf_map[:, 2])
-    x = kf_map[:, 0] + c * inc[:, 0] - s * inc[:, 1]
-    y = kf_map[:, 1] + s * inc[:, 0] + c * inc[:, 1]
-    theta = np.arctan2(np.sin(kf_map[:, 2] + inc[:, 2]), np.cos(kf_map[:, 2] + inc[:, 2]))
-    return np.column_stack([x, y, theta])
+                   kf_of_scan: np.ndarray, stamps_s: np.ndarray | None = None) -> np.ndarray:
+    """Final pose of every scan from its keyframe k's estimate and the odometry since then, with
+    the correction that the SLAM made to the odometry increment k -> k+1 spread over the scans
+    between them in proportion to time (error of odometry assumed to accrue uniformly):
 
+        D_k = (T_odom_k^-1 T_odom_k+1)^-1 (T_map_k^-1 T_map_k+1),
+        T_map_s = T_map_k (T_odom_k^-1 T_odom_s) (a_s D_k),  a_s = (t_s - t_k) / (t_k+1 - t_k),
 
-def log_slam_config(slam: SlamConfig) -> SlamConfig:
-    """The SLAM section for a real log: odometry alphas scaled by ``log_odom_alpha_scale``."""
-    k = slam.log_odom_alpha_scale
-    return slam.model_copy(update={f"odom_alpha{n}": getattr(slam, f"odom_alpha{n}") * k
-                                   for n in range(1, 5)})
+    to first order in D_k (a_s D_k scales its (x, y, theta)); a_s = 1 gives T_map_k+1 exactly.
+    Scans after the last keyframe (or without stamps) keep a_s = 0 (vectorised)."""
+    kf_map = np.array([k.T_map_robot for k in mapper.keyframes])
+    kf_odom = np.array([k.T_odom_robot for k in mapper.keyframes])
+    poses = _compose_many(kf_map[kf_of_scan],
+                          _between_many(kf_odom[kf_of_scan], odom_poses))
+    if stamps_s is None or len(kf_map) < 2:
+        return poses
+    n_kf = len(kf_map)
+    first_scan = np.searchsorted(kf_of_scan, np.arange(n_kf))  # scan that made keyframe k
+    k = kf_of_scan
+    has_next = (k < n_kf - 1) & (first_scan[np.minimum(k + 1, n_kf - 1)] < len(k))
+    D = _between_many(_between_many(kf_odom[:-1], kf_odom[1:]),
+                      _between_many(kf_map[:-1], kf_map[1:]))  # (n_kf - 1, 3)
+    t_k = stamps_s[first_scan[k]]
+    t_next = stamps_s[np.minimum(first_scan[np.minimum(k + 1, n_kf - 1)], len(k) - 1)]
+    alpha = np.where(has_next & (t_next > t_k),
+                     (stamps_s - t_k) / np.where(t_next > t_k, t_next - t_k, 1.0), 0.0)
+    alpha = np.clip(alpha, 0.0, 1.0)
+    corr = D[np.minimum(k, n_kf - 2)] * alpha[:, None]
+    return _compose_many(poses, corr)
 
 
 def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = None,
@@ -58,7 +86,7 @@ def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = N
     """Run the SLAM and the odometry-only mapper over a log; returns the run's products."""
     carmen = read_carmen(log_path, layout, max_scans=max_scans)
     max_range_m = carmen.scans[0].scan.max_range_m
-    slam_cfg = log_slam_config(config.slam)
+    slam_cfg = config.slam
     slam = SlamMapper(slam_cfg, max_range_m)
     odom = OdometryMapper(slam_cfg, max_range_m)
     kf_of_scan = np.zeros(len(carmen.scans), dtype=int)
@@ -70,7 +98,8 @@ def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = N
     odom_poses = carmen.odometry_poses
     return {
         "carmen": carmen, "slam": slam, "odom": odom, "stamps_s": carmen.stamps_s,
-        "odom_poses": odom_poses, "est_poses": per_scan_poses(slam, odom_poses, kf_of_scan),
+        "odom_poses": odom_poses, "est_poses": per_scan_poses(slam, odom_poses, kf_of_scan,
+                                    carmen.stamps_s),
     }
 
 
@@ -81,7 +110,7 @@ def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict
     write_g2o(folder / "pose_graph.g2o", slam.keyframes, slam.edges)
     write_ply(folder / "map.ply", slam.point_map.points_xy)
     grid = OccupancyGrid.from_keyframes(slam.keyframes, config.planning,
-                                        min(slam.max_range_m, config.slam.log_grid_range_m),
+                                        min(slam.max_range_m, config.slam.real_log.grid_range_m),
                                         config.sim.robot.radius_m)
     write_map_server(folder / "map", *grid.to_map_server())
     save_config(config, folder / "config.yaml")
@@ -92,13 +121,25 @@ def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict
     write_json(folder / "metrics.json", metrics)
 
 
-def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=True) -> dict:
+def relation_report(run: dict, relations_path: Path) -> tuple[dict, RelationErrors]:
+    """relations.json content for the SLAM and the odometry trajectories of a run."""
+    relations = read_relations(relations_path)
+    slam = relation_errors(run["stamps_s"], run["est_poses"], relations)
+    odom = relation_errors(run["stamps_s"], run["odom_poses"], relations)
+    return {"relations": str(relations_path), "slam": slam.summary(),
+            "odometry": odom.summary()}, slam
+
+
+def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=True,
+                 relations_path=None) -> dict:
     """SLAM over a CARMEN log and write the output folder; returns metrics.json's content."""
     t0 = time.perf_counter()
     config = load_config(config_path)
     run = process_log(Path(log_path), config, max_scans=max_scans, progress=progress)
     slam = run["slam"]
-    timing = {k: round(float(np.median(v)), 3) for k, v in slam.stats.timing_ms.items() if v}
+    process_s = time.perf_counter() - t0
+    timing = {k: {"mean": round(float(np.mean(v)), 3), "p95": round(float(np.percentile(v, 95)), 3)}
+              for k, v in slam.stats.timing_ms.items() if v}
     metrics = {
         "log": str(log_path),
         "scans": len(run["carmen"].scans),
@@ -108,11 +149,21 @@ def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=T
         "icp_fallbacks": slam.stats.icp_fallbacks,
         "map_rebuilds": slam.stats.map_rebuilds,
         "map_points": len(slam.point_map),
-        "timing_ms_median": timing,
+        "odometry_noise_scale": round(float(slam.odometry_noise.scale), 3),
+        "timing_ms": timing,
+        "process_time_s": round(process_s, 2),
+        "log_duration_s": round(float(np.ptp(run["stamps_s"])), 2),
     }
+    report = None
+    if relations_path is not None:
+        report, errors = relation_report(run, Path(relations_path))
+        metrics["relation_trans_mean_m"] = round(report["slam"]["trans_mean_m"], 4)
     with atomic_folder(out_dir) as folder:
         metrics["wall_time_s"] = 0.0
         _write_outputs(folder, run, config, metrics)
+        if report is not None:
+            write_json(folder / "relations.json", report)
+            save_relation_errors(folder / "figures" / "relations.png", errors)
         metrics["wall_time_s"] = round(time.perf_counter() - t0, 2)
         write_json(folder / "metrics.json", metrics)
     log.info("log SLAM done in %.1f s", metrics["wall_time_s"])
