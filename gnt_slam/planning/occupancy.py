@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Sequence
+from dataclasses import replace
 from functools import cached_property
 
 import numpy as np
@@ -209,31 +210,68 @@ class GridBuilder:
         self._grid: OccupancyGrid | None = None
         self.contacts_xy: list[np.ndarray] = []  # bumper layer: where the robot touched a wall
         self._contacts_changed = False
+        self._integrated_T: list[np.ndarray] = []  # the pose each keyframe was integrated at
+        self._moved = False
+        self.moved_reintegrated = 0  # keyframes re-integrated after loop closures
 
     @property
     def grid(self) -> OccupancyGrid | None:
         return self._grid
 
     def update(self, mapper) -> OccupancyGrid:
-        """The grid for the mapper's current keyframes (the cached one if nothing changed)."""
+        """The grid for the mapper's current keyframes (the cached one if nothing changed).
+        When the mapper rebuilt its map (a loop closure moved poses), only the keyframes that
+        moved are re-integrated: their old contribution is taken away and the new one added
+        (the counts are sums over keyframes), so the cost follows the correction, not the
+        history."""
         keyframes = mapper.keyframes
         rebuilds = mapper.stats.map_rebuilds
-        if rebuilds != self._map_rebuilds or len(keyframes) < self.n_integrated:
+        if len(keyframes) < self.n_integrated:
             self._reset()
-            self._map_rebuilds = rebuilds
             self.full_rebuilds += 1
+        elif rebuilds != self._map_rebuilds and self.n_integrated:
+            self._reintegrate_moved(keyframes[:self.n_integrated])
+        self._map_rebuilds = rebuilds
         new = keyframes[self.n_integrated:]
-        if self._grid is not None and not new and not self._contacts_changed:
+        if self._grid is not None and not new and not self._contacts_changed and not self._moved:
             return self._grid
         if new:
             self._integrate(new)
+        self._moved = False
         self._version += 1
         state = state_from_counts(self._hits, self._passes, self.config)
         self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
                                    self.inflation_m, version=self._version,
                                    lethal_m=self.lethal_m, contact=self._contact_mask(state.shape))
-        self._grid.epoch = self.full_rebuilds  # changes when every keyframe was re-integrated
+        self._grid.epoch = self.full_rebuilds  # changes when many keyframes were re-integrated
         return self._grid
+
+    def _reintegrate_moved(self, keyframes: Sequence[Keyframe]) -> None:
+        """Keyframes whose pose changed by more than half a cell at max range: out with the
+        pose they were integrated at, in with the current one."""
+        old_T = np.array(self._integrated_T)
+        new_T = np.array([kf.T_map_robot for kf in keyframes])
+        shift_m = np.hypot(*(new_T[:, :2] - old_T[:, :2]).T) + self.max_range_m * np.abs(
+            np.angle(np.exp(1j * (new_T[:, 2] - old_T[:, 2]))))
+        moved = np.flatnonzero(shift_m > 0.5 * self.config.grid_resolution_m)
+        if moved.size == 0:
+            return
+        self._moved = True
+        self.moved_reintegrated += int(moved.size)
+        if moved.size > 0.5 * len(keyframes):
+            self.full_rebuilds += 1  # most of the map moved: hidden-region caches go too
+        was = [replace(keyframes[i], T_map_robot=old_T[i]) for i in moved]
+        now = [keyframes[i] for i in moved]
+        self._ensure_extent(*keyframe_bounds(now, self.max_range_m))
+        res, step = self.config.grid_resolution_m, self.config.ray_step_cells
+        accumulate_counts(self._hits, self._passes, self._origin_xy, res, was, self.max_range_m,
+                          step, sign=-1)
+        accumulate_counts(self._hits, self._passes, self._origin_xy, res, now, self.max_range_m,
+                          step)
+        np.maximum(self._hits, 0, out=self._hits)  # a cell edge rounded differently
+        np.maximum(self._passes, 0, out=self._passes)
+        for i in moved:
+            self._integrated_T[i] = keyframes[i].T_map_robot.copy()
 
     def add_contact(self, T_map_robot: np.ndarray, forward: bool) -> None:
         """The bumper: the robot was blocked while driving (forward or backward). The place it
@@ -262,6 +300,7 @@ class GridBuilder:
 
     def _reset(self) -> None:
         self.n_integrated = 0
+        self._integrated_T = []
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
 
@@ -271,6 +310,7 @@ class GridBuilder:
                           self.config.grid_resolution_m, keyframes, self.max_range_m,
                           self.config.ray_step_cells)
         self.n_integrated += len(keyframes)
+        self._integrated_T.extend(kf.T_map_robot.copy() for kf in keyframes)
 
     def _ensure_extent(self, lo_xy: np.ndarray, hi_xy: np.ndarray) -> None:
         """Grow the count arrays (on the chunk lattice) to cover [lo_xy, hi_xy] as well."""

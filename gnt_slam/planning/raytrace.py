@@ -99,8 +99,10 @@ def accumulate_counts(
     keyframes: Sequence[Keyframe],
     max_range_m: float,
     ray_step_cells: float,
+    sign: int = 1,
 ) -> None:
-    """Add the keyframes' beam passes and point hits to the (caller-owned) count arrays."""
+    """Add (sign 1) or take away (sign -1) the keyframes' beam passes and point hits to or from
+    the (caller-owned) count arrays."""
     shape = hits.shape
     n_cells = hits.size
     for start in range(0, len(keyframes), _KEYFRAMES_PER_BATCH):
@@ -108,7 +110,7 @@ def accumulate_counts(
         origins, dirs, lengths = _beam_geometry(batch, max_range_m, resolution_m)
         cells = _sampled_cells(origins, dirs, lengths, ray_step_cells * resolution_m,
                                origin_xy, resolution_m, shape)
-        passes += np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
+        passes += sign * np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
         points = [transform_points(kf.T_map_robot, kf.points_robot_xy) for kf in batch]
         points_xy = np.concatenate(points) if points else np.zeros((0, 2))
         if len(points_xy):
@@ -116,4 +118,4 @@ def accumulate_counts(
                                      for kf in batch])
             points_xy = points_xy[ranges <= max_range_m]
         cells = _flat_cells(points_xy, origin_xy, resolution_m, shape)
-        hits += np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
+        hits += sign * np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)

@@ -95,7 +95,7 @@ def test_builder_incremental_matches_batch_and_grows(scene, planning_config):
     for k in range(1, len(kfs) + 1):
         grid = builder.update(_fake_mapper(kfs[:k]))
         shapes.append(grid.shape)
-    assert builder.full_rebuilds == 1 and builder.n_integrated == len(kfs)
+    assert builder.full_rebuilds == 0 and builder.n_integrated == len(kfs)
     assert builder.update(_fake_mapper(kfs)) is grid  # nothing new: cached
     batch = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
     off = np.rint((batch.origin_xy - grid.origin_xy) / grid.resolution_m).astype(int)
@@ -104,16 +104,23 @@ def test_builder_incremental_matches_batch_and_grows(scene, planning_config):
     assert shapes[-1][1] > shapes[0][1]  # grew along +x
 
 
-def test_builder_rebuilds_after_loop_closure(scene, planning_config):
-    kfs = scene.keyframes(scene.box(0, 0, 10, 10), [(3.0, 3.0, 0.0), (6.0, 6.0, 0.0)])
+def test_builder_reintegrates_only_moved_keyframes_after_loop_closure(scene, planning_config):
+    """A loop closure moved two of three keyframes: taking their old contribution away and
+    adding the new one gives the grid built from scratch with the corrected poses."""
+    poses = [(3.0, 3.0, 0.0), (6.0, 6.0, 0.0), (4.0, 7.0, 1.0)]
+    kfs = scene.keyframes(scene.box(0, 0, 10, 10), poses)
     builder = GridBuilder(planning_config, 8.0, 0.2)
     first = builder.update(_fake_mapper(kfs, rebuilds=0))
-    shifted = [kf for kf in kfs]
-    for kf in shifted:  # the mapper corrected every pose in place
-        kf.T_map_robot = kf.T_map_robot + np.array([0.5, 0.0, 0.0])
-    second = builder.update(_fake_mapper(shifted, rebuilds=1))
-    assert builder.full_rebuilds == 2 and second.version > first.version
+    for kf in kfs[:2]:  # the mapper corrected these poses in place
+        kf.T_map_robot = kf.T_map_robot + np.array([0.5, 0.0, 0.02])
+    second = builder.update(_fake_mapper(kfs, rebuilds=1))
+    assert builder.moved_reintegrated == 2 and second.version > first.version
     assert second.free_mask([[10.3, 5.0]])[0] and not first.known_mask([[10.3, 5.0]])[0]
+    batch = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    off = np.rint((batch.origin_xy - second.origin_xy) / second.resolution_m).astype(int)
+    h, w = batch.shape
+    mine = second.state[off[1]:off[1] + h, off[0]:off[0] + w]
+    assert np.mean(mine != batch.state) < 0.002  # equal but for cell-edge rounding
 
 
 def _state_room():
