@@ -222,11 +222,11 @@ class GapConfig(_Section):
 class ChaseConfig(_Section):
     """Which open leaf to chase (gnt_slam/explore/chase.py); each rule is an ablation."""
 
-    # unseen area behind the gap / path cost; off (default, measured shorter on the built-in
-    # worlds): the nearest leaf by path, the unseen area serving only to close faux leaves
-    utility: bool = False
-    depth_first: bool = True  # finish the leaves descending from the chase in progress first
-    tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
+    # defaults from the ablation study of the session note (issue 12): utility on, depth-first
+    # and tour off drove the shortest paths to 95 % (median over 7 worlds, one seed)
+    utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
+    depth_first: bool = False  # finish the leaves descending from the chase in progress first
+    tour: bool = False  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
     tour_candidates: int = Field(8, ge=2)  # leaves in the tour
     hysteresis: float = Field(0.5, ge=0.0)  # switch chase only for a (1 + this)x better score
     # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged

@@ -12,8 +12,8 @@ both give the same run folders and results, bit for bit apart from wall-clock fi
 
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
-round covariance the paper argues against, in place of Gamma); ``utility`` turns on, and
-``no-depth-first``, ``no-tour`` and ``no-hysteresis`` turn off, one rule of the chase policy
+round covariance the paper argues against, in place of Gamma); ``no-utility`` and
+``no-hysteresis`` turn off, ``depth-first`` and ``tour`` turn on, one rule of the chase policy
 (``gnt.chase``, :mod:`gnt_slam.explore.chase`).
 
 Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
@@ -47,7 +47,7 @@ log = logging.getLogger(__name__)
 
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
-ABLATIONS = ("no-map-primitives", "round-covariance", "utility", "no-depth-first", "no-tour",
+ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "tour",
              "no-hysteresis")
 ABLATED_STRATEGY = "gnt"
 
@@ -169,12 +169,12 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None) -
         config.gnt.map_aware_primitives = False
     elif spec.ablation == "round-covariance":
         config.explore.round_covariance = True
-    elif spec.ablation == "utility":
-        config.gnt.chase.utility = True
-    elif spec.ablation == "no-depth-first":
-        config.gnt.chase.depth_first = False
-    elif spec.ablation == "no-tour":
-        config.gnt.chase.tour = False
+    elif spec.ablation == "no-utility":
+        config.gnt.chase.utility = False
+    elif spec.ablation == "depth-first":
+        config.gnt.chase.depth_first = True
+    elif spec.ablation == "tour":
+        config.gnt.chase.tour = True
     elif spec.ablation == "no-hysteresis":
         config.gnt.chase.hysteresis = 0.0
     return config

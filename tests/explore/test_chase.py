@@ -17,7 +17,8 @@ def cand(i, xy, cost=None, area=1.0, branch=False):
 
 
 def policy(**kw):
-    return ChasePolicy(ChaseConfig(**{"tour": False, "hysteresis": 0.0, **kw}), offset_m=1.0)
+    cfg = {"tour": False, "hysteresis": 0.0, "utility": False, "depth_first": True, **kw}
+    return ChasePolicy(ChaseConfig(**cfg), offset_m=1.0)
 
 
 def test_utility_prefers_more_unseen_area_per_metre():
