@@ -53,10 +53,6 @@ class GridRaycaster:
         self._occupied_flat = padded.ravel()
         self._shape_padded = padded.shape
 
-    @property
-    def nbytes(self) -> int:
-        return self._safe_step_m.nbytes + self._occupied_flat.nbytes + self.occupied.nbytes
-
     def cast(
         self, origin_xy: np.ndarray, angles_world_rad: np.ndarray, max_range_m: float
     ) -> np.ndarray:
