@@ -161,7 +161,11 @@ class LoopClosureConfig(_Section):
     # pairwise consistency (Mangelson et al., "Pairwise consistency maximization", ICRA 2018)
     consistency_probability: float = Field(0.99, gt=0.0, lt=1.0)  # chi2 gate (3 dof)
     consistency_max_gap: int = Field(60, ge=1)  # closures compared if j's differ this little
-    consistency_min_separation: int = Field(1, ge=1)  # ... and this much (independent data)
+    consistency_min_separation: int = Field(1, ge=1)  # ... and this much (other data)
+    # a closure that corrects the estimate by more than window_base_m needs a partner from
+    # independent data: query maps sharing at most this fraction of points (overlap_fraction
+    # at overlap_radius_m); a robot back where it was sees the same walls, not new evidence
+    consistency_max_shared: float = Field(0.5, ge=0.0, le=1.0)
     chain_sigma_xy_m2_per_m: float = Field(0.0004, gt=0.0)  # local chain var growth [m^2/m]
     chain_sigma_theta_rad2_per_m: float = Field(0.0001, gt=0.0)  # [rad^2/m]
 
@@ -287,6 +291,18 @@ class PlanningConfig(_Section):
     narrow_speed_mps: float = Field(0.15, gt=0.0)  # speed cap in narrow-passage cells
     backup_time_s: float = Field(1.0, ge=0.0)  # after a bumper contact, reverse this long ...
     backup_speed_mps: float = Field(0.1, ge=0.0)  # ... at this speed
+    # the live-scan check of every forward command (planning/safety.py): the robot must be
+    # able to stop this far short (radius + safety_margin_m) of what the laser sees, looking
+    # safety_horizon_s ahead at the commanded speed
+    safety_margin_m: float = Field(0.03, ge=0.0)
+    safety_horizon_s: float = Field(1.0, gt=0.0)
+    # move_base's recovery limit: a goal is given up (stuck) after this many bumper contacts
+    max_bumps_per_goal: int = Field(3, ge=1)
+    # move_base's oscillation check: a goal is given up when the robot has not moved
+    # oscillation_distance_m from where it was for oscillation_timeout_s (turning, backing and
+    # re-trying in one place, or flip-flopping between two paths, is not progress)
+    oscillation_distance_m: float = Field(0.5, gt=0.0)
+    oscillation_timeout_s: float = Field(20.0, gt=0.0)
 
 
 class FrontierConfig(_Section):

@@ -67,3 +67,24 @@ def transform_points(T_a_b: np.ndarray, points_b_xy: np.ndarray) -> np.ndarray:
 def polar_to_xy(ranges_m: np.ndarray, angles_rad: np.ndarray) -> np.ndarray:
     """(N,) ranges and bearings to (N, 2) Cartesian points in the same frame."""
     return np.column_stack([ranges_m * np.cos(angles_rad), ranges_m * np.sin(angles_rad)])
+
+
+_OMEGA_EPS = 1e-9
+
+
+def unicycle_arc(T: np.ndarray, v_mps: float, omega_radps: float, t_s: np.ndarray) -> np.ndarray:
+    """(K, 3) exact poses after driving (v, omega) for each time in t_s.
+
+    x(t) = x + v/w (sin(th + w t) - sin th), y(t) = y - v/w (cos(th + w t) - cos th), th + w t;
+    straight line when w ~ 0.
+    """
+    t_s = np.atleast_1d(np.asarray(t_s, dtype=float))
+    theta = T[2] + omega_radps * t_s
+    if abs(omega_radps) < _OMEGA_EPS:
+        x = T[0] + v_mps * t_s * np.cos(T[2])
+        y = T[1] + v_mps * t_s * np.sin(T[2])
+    else:
+        r = v_mps / omega_radps
+        x = T[0] + r * (np.sin(theta) - np.sin(T[2]))
+        y = T[1] - r * (np.cos(theta) - np.cos(T[2]))
+    return np.column_stack([x, y, wrap_angle(theta)])

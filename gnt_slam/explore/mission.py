@@ -197,7 +197,8 @@ class Mission:
                 self._nav_status = NavStatus.IDLE
                 return 0.0, 0.0
             self.nav.set_goal(decision.goal_xy)
-            cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s)
+            cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s,
+                                self._obs.scan.points_robot_xy())
             self._nav_status = cmd.status
             return cmd.v_mps, cmd.omega_radps
 

@@ -18,6 +18,7 @@ from gnt_slam.config import PlanningConfig, RobotConfig
 from gnt_slam.planning.controller import PurePursuit, project_on_path
 from gnt_slam.planning.occupancy import OccupancyGrid
 from gnt_slam.planning.paths import DistanceField, GridGraph, simplify_path
+from gnt_slam.planning.safety import admissible_command
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +55,10 @@ class Navigator:
         self._since_progress_s = 0.0
         self._backup_s = 0.0  # recovery: time left to back away from a bumper contact
         self.bumps = 0
+        self._goal_bumps = 0  # bumper contacts since the goal was set
+        self._bumped_replan = False  # the next replan follows a contact, not new map
+        self._anchor_xy: np.ndarray | None = None  # oscillation check: where the robot was ...
+        self._anchor_s = 0.0  # ... and how long it has stayed within oscillation_distance_m
 
     # --- goals and blacklist -----------------------------------------------------------------
 
@@ -68,6 +73,8 @@ class Navigator:
         self.path_xy = None
         self._best_remaining_m = np.inf
         self._since_progress_s = 0.0
+        self._goal_bumps = 0
+        self._anchor_xy = None
 
     def cancel(self) -> None:
         self.goal_xy = None
@@ -155,38 +162,55 @@ class Navigator:
     def bumped(self) -> None:
         """The bumper fired: back away for ``backup_time_s`` before following the path again
         (the back-up recovery of ROS navigation), and replan on the grid that now holds the
-        contact. Repeated bumps count as no progress, so a goal behind a passage the robot
-        cannot get through is given up as stuck."""
+        contact. Backing up is no progress, and after ``max_bumps_per_goal`` contacts the goal
+        is given up as stuck (move_base's finite list of recovery behaviours): a goal behind
+        a passage the grid drew wider than it is does not hold the robot for the rest of the
+        run."""
         self.bumps += 1
+        self._goal_bumps += 1
         self._backup_s = self.config.backup_time_s
+        self._bumped_replan = True
         self.path_xy = None
 
-    def step(self, T_map_robot: np.ndarray, grid: OccupancyGrid, dt_s: float) -> NavCommand:
-        """One control step: replan if needed, check progress, pure pursuit."""
+    def step(self, T_map_robot: np.ndarray, grid: OccupancyGrid, dt_s: float,
+             scan_points_robot_xy: np.ndarray | None = None) -> NavCommand:
+        """One control step: replan if needed, check progress, pure pursuit; with the live
+        scan's points (robot frame), the command is limited to an admissible speed."""
         T_map_robot = np.asarray(T_map_robot, dtype=float)
         if self.goal_xy is None:
             return NavCommand(0.0, 0.0, NavStatus.IDLE)
-        if self._backup_s > 0.0:
-            self._backup_s -= dt_s
-            self._since_progress_s += dt_s
-            return NavCommand(-self.config.backup_speed_mps, 0.0, NavStatus.MOVING)
         if self.is_blacklisted(self.goal_xy):
             self.cancel()
             return NavCommand(0.0, 0.0, NavStatus.UNREACHABLE)
         if np.hypot(*(self.goal_xy - T_map_robot[:2])) <= self.config.goal_tolerance_m:
-            return NavCommand(0.0, 0.0, NavStatus.REACHED)
+            return self._reached()
+        if self._oscillating(T_map_robot, dt_s):
+            return self._give_up(NavStatus.STUCK)
+        if self._backup_s > 0.0:
+            self._backup_s -= dt_s
+            self._since_progress_s += dt_s
+            return NavCommand(-self.config.backup_speed_mps, 0.0, NavStatus.MOVING)
+        if self._goal_bumps >= self.config.max_bumps_per_goal:
+            log.info("gave up goal (%.2f, %.2f) after %d contacts", *self.goal_xy,
+                     self._goal_bumps)
+            return self._give_up(NavStatus.STUCK)
         # replan on a new grid, a new goal, or when the robot left the path
         if self._needs_replan(T_map_robot, grid) and not self._replan(T_map_robot, grid):
             return self._give_up(NavStatus.UNREACHABLE)
         progress = project_on_path(self.path_xy, T_map_robot[:2])
         to_go_m = progress.remaining_m + progress.distance_to_path_m
         if to_go_m <= self.config.goal_tolerance_m:  # reached the snapped goal
-            return NavCommand(0.0, 0.0, NavStatus.REACHED)
+            return self._reached()
         if self._no_progress(to_go_m, dt_s):
             return self._give_up(NavStatus.STUCK)
         v_mps, omega_radps = self.controller.command(T_map_robot, self.path_xy)
         if self._in_narrow_passage(T_map_robot, grid):  # creep through tight doorways
             v_mps = min(v_mps, self.config.narrow_speed_mps)
+        if scan_points_robot_xy is not None:
+            cfg = self.config
+            v_mps, omega_radps = admissible_command(
+                v_mps, omega_radps, scan_points_robot_xy,
+                self.controller.robot.radius_m + cfg.safety_margin_m, cfg.safety_horizon_s)
         return NavCommand(v_mps, omega_radps, NavStatus.MOVING)
 
     def _in_narrow_passage(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
@@ -214,9 +238,25 @@ class Navigator:
         self.path_xy = simplify_path(path_xy, grid, self.config)
         self._path_grid = grid
         remaining_m = project_on_path(self.path_xy, T_map_robot[:2]).remaining_m
-        if remaining_m > self._best_remaining_m:  # a longer way round: measure from it
+        # the map showed a longer way round: measure progress from it (not after a contact:
+        # backing away and re-trying the same passage must not count as progress)
+        if remaining_m > self._best_remaining_m and not self._bumped_replan:
             self._best_remaining_m = remaining_m
+        self._bumped_replan = False
         return True
+
+    def _oscillating(self, T_map_robot: np.ndarray, dt_s: float) -> bool:
+        """True once the robot has stayed within oscillation_distance_m of one place for
+        oscillation_timeout_s while driving to this goal."""
+        xy = T_map_robot[:2]
+        if self._anchor_xy is None or (
+            np.hypot(*(xy - self._anchor_xy)) > self.config.oscillation_distance_m
+        ):
+            self._anchor_xy = xy.copy()
+            self._anchor_s = 0.0
+            return False
+        self._anchor_s += dt_s
+        return self._anchor_s >= self.config.oscillation_timeout_s
 
     def _no_progress(self, to_go_m: float, dt_s: float) -> bool:
         """True after stuck_time_s without getting progress_epsilon_m closer along the path."""
@@ -226,6 +266,10 @@ class Navigator:
             return False
         self._since_progress_s += dt_s
         return self._since_progress_s >= self.config.stuck_time_s
+
+    def _reached(self) -> NavCommand:
+        self._anchor_xy = None  # waiting at a reached goal is not oscillating
+        return NavCommand(0.0, 0.0, NavStatus.REACHED)
 
     def _give_up(self, status: NavStatus) -> NavCommand:
         self.blacklist(self.goal_xy)

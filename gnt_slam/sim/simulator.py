@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gnt_slam.config import SimConfig
-from gnt_slam.geometry import wrap_angle
+from gnt_slam.geometry import unicycle_arc
 from gnt_slam.scan import LaserScan
 from gnt_slam.sim.laser import Laser
 from gnt_slam.sim.odometry import apply_delta, odometry_delta, sample_delta
@@ -23,9 +23,6 @@ from gnt_slam.world.model import World
 
 log = logging.getLogger(__name__)
 
-_OMEGA_EPS = 1e-9
-
-
 @dataclass(frozen=True)
 class SimObservation:
     scan: LaserScan
@@ -33,24 +30,6 @@ class SimObservation:
     T_world_robot: np.ndarray  # TRUE pose: never give to robot-side code
     collided: bool
     t_s: float
-
-
-def unicycle_arc(T: np.ndarray, v_mps: float, omega_radps: float, t_s: np.ndarray) -> np.ndarray:
-    """(K, 3) exact poses after driving (v, omega) for each time in t_s.
-
-    x(t) = x + v/w (sin(th + w t) - sin th), y(t) = y - v/w (cos(th + w t) - cos th), th + w t;
-    straight line when w ~ 0.
-    """
-    t_s = np.atleast_1d(np.asarray(t_s, dtype=float))
-    theta = T[2] + omega_radps * t_s
-    if abs(omega_radps) < _OMEGA_EPS:
-        x = T[0] + v_mps * t_s * np.cos(T[2])
-        y = T[1] + v_mps * t_s * np.sin(T[2])
-    else:
-        r = v_mps / omega_radps
-        x = T[0] + r * (np.sin(theta) - np.sin(T[2]))
-        y = T[1] - r * (np.cos(theta) - np.cos(T[2]))
-    return np.column_stack([x, y, wrap_angle(theta)])
 
 
 class Simulator:

@@ -15,9 +15,16 @@ is accepted once it is consistent (e^T S^-1 e <= chi2.ppf(p, 3)) with another ve
 of a different current keyframe within ``consistency_max_gap`` keyframes; until then it waits.
 
 The test assumes the two closures' errors independent (S adds their covariances), so the partner
-must come from other data: its query local map must not share keyframes with this one
-(|j1 - j2| >= ``consistency_min_separation``). Two closures computed from nearly the same points
-agree whether they are right or wrong (an aliased corridor matched twice): not two witnesses.
+must come from other data (|j1 - j2| >= ``consistency_min_separation``). Two closures computed
+from nearly the same points agree whether they are right or wrong (an aliased room matched
+twice): not two witnesses. That is harmless for a closure that moves the estimate little, but a
+large correction (more than ``window_base_m``: the drifted estimate put the robot far from where
+the match says) is accepted only with a partner from independent data, whose query map, placed by
+the local chain, shares at most ``consistency_max_shared`` of its points with this one's (a
+robot that left a room and came back into it matches the same scene twice). Extraordinary
+corrections need independent witnesses, as RRR accepts a cluster of closures only when it
+agrees with other clusters (Latif, Cadena and Neira, "Robust loop closing over time for pose
+graph SLAM", IJRR 2013).
 """
 
 from __future__ import annotations
@@ -29,6 +36,7 @@ from scipy.stats import chi2
 
 from gnt_slam.config import LoopClosureConfig
 from gnt_slam.geometry import between, compose, wrap_angle
+from gnt_slam.slam.icp import overlap_fraction
 
 
 @dataclass(frozen=True)
@@ -40,6 +48,8 @@ class Closure:
     T_i_j: np.ndarray
     covariance: np.ndarray
     score: float
+    query_xy: np.ndarray | None = None  # the query local map (frame of j), for independence
+    correction_m: float = 0.0  # how far the match moves j from its estimate relative to i
 
 
 def adjoint(T_a_b: np.ndarray) -> np.ndarray:
@@ -79,8 +89,7 @@ class ConsistencyFilter:
         gap = self.config.consistency_max_gap
         self.pending = [c for c in self.pending if closure.j - c.j <= gap]
         recent = [c for c in self.accepted if closure.j - c.j <= gap]
-        sep = self.config.consistency_min_separation  # independent data: disjoint queries
-        others = [c for c in self.pending + recent if abs(c.j - closure.j) >= sep]
+        others = [c for c in self.pending + recent if self._independent(c, closure, poses_map)]
         agree = [c for c in others
                  if cycle_mahalanobis2(c, closure, poses_map, travel_m, self.config) <= self.gate]
         if not agree:
@@ -90,3 +99,16 @@ class ConsistencyFilter:
         self.pending = [p for p in self.pending if not any(p is c for c in new)]
         self.accepted += new
         return new
+
+    def _independent(self, a: Closure, b: Closure, poses_map: np.ndarray) -> bool:
+        """Other query keyframes; for a large correction, query maps sharing few points
+        (module docstring)."""
+        cfg = self.config
+        if abs(a.j - b.j) < cfg.consistency_min_separation:
+            return False
+        large = max(a.correction_m, b.correction_m) > cfg.window_base_m
+        if not large or a.query_xy is None or b.query_xy is None:
+            return True
+        shared = overlap_fraction(b.query_xy, a.query_xy, between(poses_map[a.j], poses_map[b.j]),
+                                  cfg.overlap_radius_m)
+        return shared <= cfg.consistency_max_shared

@@ -133,8 +133,14 @@ class LoopCloser:
         near = np.flatnonzero(reachable & (d_m <= radius_m))
         if len(near):  # the best few by descriptor among those near the estimate
             found += self.places.distance_to(desc, near, cfg.descriptor_neighbours)
-        good = sorted((m for m in found if m.distance <= cfg.max_descriptor_distance),
-                      key=lambda m: m.distance)
+        good = [m for m in found if m.distance <= cfg.max_descriptor_distance]
+        # keyframes the estimate puts within window_base_m need no descriptor: being there is
+        # the evidence (Cartographer's and Karto's search by distance), and from another
+        # viewpoint clutter changes the descriptor of the same room; verification decides
+        close = np.flatnonzero(reachable & (d_m <= cfg.window_base_m))
+        if len(close):
+            good += self.places.distance_to(desc, close, cfg.descriptor_neighbours)
+        good.sort(key=lambda m: m.distance)
         picked: list[PlaceMatch] = []
         for m in good:  # one candidate per stretch of trajectory
             if all(abs(m.key - p.key) > cfg.submap_half_width for p in picked):
@@ -247,6 +253,7 @@ class LoopCloser:
             if check.verdict is not LoopVerdict.VERIFIED:
                 continue
             closure = Closure(i, j, check.result.T_target_source, check.result.covariance,
-                              check.score)
+                              check.score, query_xy=points_j_xy,
+                              correction_m=float(np.hypot(*check.correction[:2])))
             accepted += self.consistency.offer(closure, poses_map, travel_m)
         return accepted

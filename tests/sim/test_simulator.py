@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from gnt_slam.config import OdometryNoiseConfig, SimConfig
+from gnt_slam.geometry import unicycle_arc
 from gnt_slam.sim import Simulator
 from gnt_slam.sim.odometry import apply_delta, delta_std, odometry_delta, sample_delta
-from gnt_slam.sim.simulator import unicycle_arc
 from gnt_slam.world import world_from_dict
 
 ROOM = {"boundary": [[0, 0], [10, 0], [10, 4], [0, 4], [0, 0]], "start": [1.0, 2.0, 0.0]}
