@@ -59,6 +59,12 @@ def explore(
     max_path_m: Annotated[
         float | None, typer.Option(help="Stop at this path length [m] (by odometry).")
     ] = None,
+    rrd: Annotated[
+        Path | None, typer.Option(help="Record the run to this rerun .rrd file.")
+    ] = None,
+    viewer: Annotated[
+        bool, typer.Option("--viewer", help="Stream the run to a spawned rerun viewer.")
+    ] = False,
 ) -> None:
     """Explore a world with a strategy and a mapper; write a run folder."""
     pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
@@ -67,7 +73,7 @@ def explore(
     metrics = run_explore(
         world=world, strategy=strategy, mapping=mapping, seed=seed, config_path=config,
         out_dir=out, max_steps=max_steps, gif=gif, progress=True,
-        return_home=return_home or None, max_path_m=max_path_m,
+        return_home=return_home or None, max_path_m=max_path_m, rrd_path=rrd, viewer=viewer,
     )
     typer.echo(
         f"{metrics['terminated']}: coverage {metrics['coverage']:.3f}, "
@@ -109,20 +115,44 @@ def benchmark(
 
 @app.command()
 def slam(
-    log: Annotated[Path, typer.Option(help="CARMEN log (.clf, .clf.gz, .clf.bz2).")],
+    log: Annotated[
+        Path | None, typer.Option(help="CARMEN log (.clf, .clf.gz, .clf.bz2).")
+    ] = None,
+    bag: Annotated[
+        Path | None, typer.Option(help="ROS 1 .bag, or ROS 2 bag folder / .db3 / .mcap.")
+    ] = None,
+    scan_topic: Annotated[str, typer.Option(help="Bag: sensor_msgs/LaserScan topic.")] = "/scan",
+    odom_topic: Annotated[
+        str | None,
+        typer.Option(help="Bag: nav_msgs/Odometry or tf topic [/odom if present, else /tf]."),
+    ] = None,
+    odom_frame: Annotated[str, typer.Option(help="Bag, tf odometry: parent frame.")] = "odom",
+    base_frame: Annotated[str, typer.Option(help="Bag, tf odometry: child frame.")] = "base_link",
     out: Annotated[Path, typer.Option(help="Output folder.")] = Path("runs/slam"),
     config: Annotated[Path | None, typer.Option(help="YAML config.")] = None,
     max_scans: Annotated[int | None, typer.Option(help="Process only the first N scans.")] = None,
     relations: Annotated[
         Path | None, typer.Option(help="Ground-truth relations (Kümmerle et al. 2009).")
     ] = None,
+    rrd: Annotated[
+        Path | None, typer.Option(help="Record the run to this rerun .rrd file.")
+    ] = None,
+    viewer: Annotated[
+        bool, typer.Option("--viewer", help="Stream the run to a spawned rerun viewer.")
+    ] = False,
 ) -> None:
-    """SLAM on a real CARMEN laser log; write trajectories, pose graph, maps and figures."""
+    """SLAM on a real CARMEN log or ROS bag; write trajectories, pose graph, maps and figures."""
+    if (log is None) == (bag is None):
+        raise typer.BadParameter("give exactly one of --log FILE or --bag PATH",
+                                 param_hint="'--log' / '--bag'")
     pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
     from gnt_slam.eval.log_slam import run_log_slam
+    from gnt_slam.io.rosbag import BagTopics
 
-    metrics = run_log_slam(log, out, config_path=config, max_scans=max_scans, progress=True,
-                           relations_path=relations)
+    topics = None if bag is None else BagTopics(scan_topic, odom_topic, odom_frame, base_frame)
+    metrics = run_log_slam(log if log is not None else bag, out, config_path=config,
+                           max_scans=max_scans, progress=True, relations_path=relations,
+                           bag_topics=topics, rrd_path=rrd, viewer=viewer)
     typer.echo(
         f"{metrics['scans']} scans, {metrics['keyframes']} keyframes, "
         f"{metrics['loop_closures_accepted']} loop closures, "

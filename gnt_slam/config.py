@@ -313,6 +313,16 @@ class ExploreConfig(_Section):
     memory_budget_mib: float = Field(4096.0, gt=0.0)
 
 
+class RerunConfig(_Section):
+    """What ``--rrd`` / ``--viewer`` record (gnt_slam/viz/rerun_log.py), and how often: the
+    heavy entities every few steps, so that recording does not dominate a step's time."""
+
+    map_every_steps: int = Field(10, ge=1)  # point map and estimated trajectory [steps]
+    grid_every_steps: int = Field(25, ge=1)  # occupancy grid image [steps]
+    tree_every_steps: int = Field(5, ge=1)  # Gap Navigation Tree graph [steps]
+    map_every_scans: int = Field(50, ge=1)  # log SLAM: map and keyframe trajectory [scans]
+
+
 class GntSlamConfig(_Section):
     """Root of the configuration tree."""
 
@@ -324,6 +334,7 @@ class GntSlamConfig(_Section):
     planning: PlanningConfig = PlanningConfig()
     frontier: FrontierConfig = FrontierConfig()
     explore: ExploreConfig = ExploreConfig()
+    rerun: RerunConfig = RerunConfig()
 
 
 def format_validation(err: ValidationError) -> str:

@@ -43,3 +43,11 @@ class FileFormatError(GntSlamError):
 
 class RunFolderError(GntSlamError):
     """A run folder cannot be written or read."""
+
+
+class BagError(GntSlamError):
+    """A ROS bag cannot be opened or read, or holds no usable scans or odometry."""
+
+
+class BagTopicError(BagError):
+    """A topic named for a ROS bag is not in it (the message lists the bag's topics)."""

@@ -67,3 +67,55 @@ def transform_points(T_a_b: np.ndarray, points_b_xy: np.ndarray) -> np.ndarray:
 def polar_to_xy(ranges_m: np.ndarray, angles_rad: np.ndarray) -> np.ndarray:
     """(N,) ranges and bearings to (N, 2) Cartesian points in the same frame."""
     return np.column_stack([ranges_m * np.cos(angles_rad), ranges_m * np.sin(angles_rad)])
+
+
+def _sinc_terms(theta_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A = sin(th) / th and B = (1 - cos(th)) / th, with their series near th = 0."""
+    th = np.asarray(theta_rad, dtype=float)
+    small = np.abs(th) < 1e-6
+    safe = np.where(small, 1.0, th)
+    A = np.where(small, 1.0 - th**2 / 6.0, np.sin(safe) / safe)
+    B = np.where(small, th / 2.0 - th**3 / 24.0, (1.0 - np.cos(safe)) / safe)
+    return A, B
+
+
+def se2_log(T_a_b: np.ndarray) -> np.ndarray:
+    """Twist (v_x, v_y, omega) of (N, 3) poses: T = exp(xi), with the translation
+    t = V(th) v, V = [[A, -B], [B, A]], so v = V^-1 t (vectorised)."""
+    T = np.atleast_2d(np.asarray(T_a_b, dtype=float))
+    th = wrap_angle(T[:, 2])
+    A, B = _sinc_terms(th)
+    det = A**2 + B**2  # V^-1 = [[A, B], [-B, A]] / det
+    vx = (A * T[:, 0] + B * T[:, 1]) / det
+    vy = (-B * T[:, 0] + A * T[:, 1]) / det
+    return np.column_stack([vx, vy, th])
+
+
+def se2_exp(xi: np.ndarray) -> np.ndarray:
+    """Poses (N, 3) of twists (N, 3): t = V(omega) v, theta = omega (inverse of se2_log)."""
+    xi = np.atleast_2d(np.asarray(xi, dtype=float))
+    A, B = _sinc_terms(xi[:, 2])
+    return np.column_stack([A * xi[:, 0] - B * xi[:, 1], B * xi[:, 0] + A * xi[:, 1],
+                            wrap_angle(xi[:, 2])])
+
+
+def interpolate_poses(t_query_s: np.ndarray, t_s: np.ndarray, T_a_b: np.ndarray) -> np.ndarray:
+    """Poses (M, 3) at ``t_query_s`` by SE(2) interpolation of stamped poses (t_s (N,) strictly
+    increasing, T_a_b (N, 3)): T(t) = T_i exp(alpha log(T_i^-1 T_i+1)), alpha = (t - t_i) /
+    (t_i+1 - t_i), the constant-twist motion between the two samples (an arc of a circle at
+    constant speed). Queries outside [t_0, t_N-1] are clamped to the end poses."""
+    t_query_s = np.atleast_1d(np.asarray(t_query_s, dtype=float))
+    T_a_b = np.asarray(T_a_b, dtype=float).reshape(-1, 3)
+    if len(T_a_b) == 1:
+        return np.repeat(T_a_b, len(t_query_s), axis=0)
+    i = np.clip(np.searchsorted(t_s, t_query_s, side="right") - 1, 0, len(t_s) - 2)
+    alpha = np.clip((t_query_s - t_s[i]) / (t_s[i + 1] - t_s[i]), 0.0, 1.0)
+    T_i = T_a_b[i]
+    c, s = np.cos(T_i[:, 2]), np.sin(T_i[:, 2])
+    d = T_a_b[i + 1] - T_i
+    rel = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1],
+                           wrap_angle(d[:, 2])])  # T_i^-1 T_i+1
+    step = se2_exp(alpha[:, None] * se2_log(rel))
+    return np.column_stack([T_i[:, 0] + c * step[:, 0] - s * step[:, 1],
+                            T_i[:, 1] + s * step[:, 0] + c * step[:, 1],
+                            wrap_angle(T_i[:, 2] + step[:, 2])])

@@ -1,11 +1,14 @@
-"""SLAM on a real CARMEN log: the library function behind ``gnt-slam slam --log FILE --out DIR``.
+"""SLAM on a real log: the library function behind ``gnt-slam slam --log FILE | --bag PATH
+--out DIR``. CARMEN logs (gnt_slam/io/carmen.py) and ROS bags (gnt_slam/io/rosbag.py) are read
+into the same LaserLog, and everything from there on is shared.
 
 Writes, atomically (a temporary sibling folder renamed into place):
 trajectory_est.tum / trajectory_odom.tum (one row per laser scan, stamped with the log's
-ipc_timestamp), pose_graph.g2o, map.ply, map.pgm + map.yaml, metrics.json, config.yaml and
-figures/map.png (odometry map and SLAM map side by side, plus the pose graph); with a
-relations file also relations.json (the Kümmerle et al. 2009 metric of the SLAM trajectory and of
-odometry alone, gnt_slam/eval/relations.py) and figures/relations.png (error along the log).
+ipc_timestamp or the scan's header stamp), pose_graph.g2o, map.ply, map.pgm + map.yaml,
+metrics.json, config.yaml and figures/map.png (odometry map and SLAM map side by side, plus the
+pose graph); with a relations file also relations.json (the Kümmerle et al. 2009 metric of the
+SLAM trajectory and of odometry alone, gnt_slam/eval/relations.py) and figures/relations.png
+(error along the log).
 """
 
 from __future__ import annotations
@@ -21,13 +24,16 @@ from gnt_slam.config import GntSlamConfig, load_config, save_config
 from gnt_slam.eval.relations import RelationErrors, read_relations, relation_errors
 from gnt_slam.io.carmen import LaserLayout, read_carmen
 from gnt_slam.io.g2o import write_g2o
+from gnt_slam.io.laser_log import LaserLog
 from gnt_slam.io.map_server import write_map_server
 from gnt_slam.io.ply import write_ply
+from gnt_slam.io.rosbag import BagTopics, read_bag
 from gnt_slam.io.run_folder import atomic_folder, write_json
 from gnt_slam.io.tum import write_tum
 from gnt_slam.planning.occupancy import OccupancyGrid
 from gnt_slam.slam.mappers import KeyframeMapperBase, OdometryMapper
 from gnt_slam.slam.slam_mapper import SlamMapper
+from gnt_slam.viz.live import LiveView, NullView, live_closed, make_live_view
 from gnt_slam.viz.slam import save_map_comparison, save_relation_errors
 
 log = logging.getLogger(__name__)
@@ -81,37 +87,56 @@ def per_scan_poses(mapper: KeyframeMapperBase, odom_poses: np.ndarray,
     return _compose_many(poses, corr)
 
 
-def process_log(log_path: Path, config: GntSlamConfig, max_scans: int | None = None,
-                progress: bool = True, layout: LaserLayout | None = None) -> dict:
-    """Run the SLAM and the odometry-only mapper over a log; returns the run's products."""
-    carmen = read_carmen(log_path, layout, max_scans=max_scans)
-    max_range_m = carmen.scans[0].scan.max_range_m
+def read_log(path: Path, max_scans: int | None = None, bag_topics: BagTopics | None = None,
+             layout: LaserLayout | None = None) -> LaserLog:
+    """A ROS bag when ``bag_topics`` is given, else a CARMEN log, as the shared LaserLog."""
+    if bag_topics is not None:
+        return read_bag(path, bag_topics, max_scans=max_scans)
+    return read_carmen(path, layout, max_scans=max_scans)
+
+
+def process_log(source: Path | LaserLog, config: GntSlamConfig, max_scans: int | None = None,
+                progress: bool = True, layout: LaserLayout | None = None,
+                live: LiveView | None = None) -> dict:
+    """Run the SLAM and the odometry-only mapper over a log (a CARMEN file, or a LaserLog read
+    from any format); returns the run's products."""
+    laser_log = (source if isinstance(source, LaserLog)
+                 else read_carmen(source, layout, max_scans=max_scans))
+    live = live or NullView()
+    max_range_m = laser_log.scans[0].scan.max_range_m
     slam_cfg = config.slam
     slam = SlamMapper(slam_cfg, max_range_m)
     odom = OdometryMapper(slam_cfg, max_range_m)
-    kf_of_scan = np.zeros(len(carmen.scans), dtype=int)
-    for n, item in enumerate(tqdm(carmen.scans, desc=f"slam {Path(log_path).name}",
+    kf_of_scan = np.zeros(len(laser_log.scans), dtype=int)
+    for n, item in enumerate(tqdm(laser_log.scans, desc=f"slam {laser_log.path.name}",
                                   unit="scan", disable=not progress)):
         slam.update(item.scan, item.T_odom_robot)
         odom.update(item.scan, item.T_odom_robot)
         kf_of_scan[n] = len(slam.keyframes) - 1
-    odom_poses = carmen.odometry_poses
+        live.log_slam_scan(n, item, slam)
+    odom_poses = laser_log.odometry_poses
     return {
-        "carmen": carmen, "slam": slam, "odom": odom, "stamps_s": carmen.stamps_s,
+        "log": laser_log, "slam": slam, "odom": odom, "stamps_s": laser_log.stamps_s,
         "odom_poses": odom_poses, "est_poses": per_scan_poses(slam, odom_poses, kf_of_scan,
-                                    carmen.stamps_s),
+                                    laser_log.stamps_s),
     }
 
 
-def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict) -> None:
+def occupancy_of(run: dict, config: GntSlamConfig) -> OccupancyGrid:
+    """The occupancy grid ray-traced from the SLAM keyframes of a run."""
+    slam = run["slam"]
+    return OccupancyGrid.from_keyframes(slam.keyframes, config.planning,
+                                        min(slam.max_range_m, config.slam.real_log.grid_range_m),
+                                        config.sim.robot.radius_m)
+
+
+def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict,
+                   grid: OccupancyGrid) -> None:
     slam, odom = run["slam"], run["odom"]
     write_tum(folder / "trajectory_est.tum", run["stamps_s"], run["est_poses"])
     write_tum(folder / "trajectory_odom.tum", run["stamps_s"], run["odom_poses"])
     write_g2o(folder / "pose_graph.g2o", slam.keyframes, slam.edges)
     write_ply(folder / "map.ply", slam.point_map.points_xy)
-    grid = OccupancyGrid.from_keyframes(slam.keyframes, config.planning,
-                                        min(slam.max_range_m, config.slam.real_log.grid_range_m),
-                                        config.sim.robot.radius_m)
     write_map_server(folder / "map", *grid.to_map_server())
     save_config(config, folder / "config.yaml")
     (folder / "figures").mkdir()
@@ -131,18 +156,26 @@ def relation_report(run: dict, relations_path: Path) -> tuple[dict, RelationErro
 
 
 def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=True,
-                 relations_path=None) -> dict:
-    """SLAM over a CARMEN log and write the output folder; returns metrics.json's content."""
+                 relations_path=None, bag_topics: BagTopics | None = None,
+                 rrd_path: Path | None = None, viewer: bool = False) -> dict:
+    """SLAM over a CARMEN log (or a ROS bag, with ``bag_topics``) and write the output folder;
+    with ``rrd_path`` / ``viewer`` also a rerun recording. Returns metrics.json's content."""
     t0 = time.perf_counter()
     config = load_config(config_path)
-    run = process_log(Path(log_path), config, max_scans=max_scans, progress=progress)
+    laser_log = read_log(Path(log_path), max_scans, bag_topics)
+    live = make_live_view(rrd_path, viewer, config.rerun, name=Path(log_path).name)
+    with live_closed(live):
+        run = process_log(laser_log, config, progress=progress, live=live)
+        grid = occupancy_of(run, config)
+        live.log_slam_result(len(laser_log.scans) - 1, run["stamps_s"], run["est_poses"],
+                             run["odom_poses"], run["slam"], grid)
     slam = run["slam"]
     process_s = time.perf_counter() - t0
     timing = {k: {"mean": round(float(np.mean(v)), 3), "p95": round(float(np.percentile(v, 95)), 3)}
               for k, v in slam.stats.timing_ms.items() if v}
     metrics = {
         "log": str(log_path),
-        "scans": len(run["carmen"].scans),
+        "scans": len(laser_log.scans),
         "keyframes": len(slam.keyframes),
         "loop_closures_accepted": slam.stats.loop_closures_accepted,
         "loop_closures_rejected": slam.stats.loop_closures_rejected,
@@ -160,7 +193,7 @@ def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=T
         metrics["relation_trans_mean_m"] = round(report["slam"]["trans_mean_m"], 4)
     with atomic_folder(out_dir) as folder:
         metrics["wall_time_s"] = 0.0
-        _write_outputs(folder, run, config, metrics)
+        _write_outputs(folder, run, config, metrics, grid)
         if report is not None:
             write_json(folder / "relations.json", report)
             save_relation_errors(folder / "figures" / "relations.png", errors)

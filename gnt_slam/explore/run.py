@@ -21,6 +21,7 @@ from gnt_slam.io.map_server import write_map_server
 from gnt_slam.io.ply import write_ply
 from gnt_slam.io.run_folder import atomic_folder, write_json, write_jsonl
 from gnt_slam.io.tum import write_tum
+from gnt_slam.viz.live import live_closed, make_live_view
 from gnt_slam.world import World, load_world
 
 log = logging.getLogger(__name__)
@@ -163,16 +164,20 @@ def run_explore(
     config: GntSlamConfig | None = None,
     return_home: bool | None = None,
     max_path_m: float | None = None,
+    rrd_path: Path | None = None,
+    viewer: bool = False,
 ) -> dict:
-    """Explore ``world`` and write the run folder ``out_dir``; returns metrics.json's content."""
+    """Explore ``world`` and write the run folder ``out_dir``; returns metrics.json's content.
+    ``rrd_path`` / ``viewer``: also record the run with rerun (gnt_slam/viz/rerun_log.py)."""
     if config is None:
         config = resolve_config(config_path, strategy, mapping, seed, max_steps, return_home,
                                 max_path_m)
     world_obj = load_world(world)
     recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else STORY_EVERY_STEPS)
     mission = Mission(world_obj, config, recorder)
+    live = make_live_view(rrd_path, viewer, config.rerun, name=world_obj.name)
     t0 = time.perf_counter()
-    with tqdm(
+    with live_closed(live), tqdm(
         total=config.explore.max_steps,
         disable=not progress,
         unit="step",
@@ -181,6 +186,7 @@ def run_explore(
     ) as bar:
 
         def on_step(m: Mission) -> None:
+            live.log_mission_step(m)
             bar.update(1)
             if m.state.step % 10 == 0:
                 bar.set_postfix(coverage=f"{m.coverage.coverage:.3f}")

@@ -27,12 +27,13 @@ import bz2
 import gzip
 import logging
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from gnt_slam.errors import LogFormatError
+from gnt_slam.io.laser_log import LaserLog, LogScan
 from gnt_slam.scan import LaserScan
 
 log = logging.getLogger(__name__)
@@ -50,31 +51,6 @@ class LaserLayout:
     def angles(self, n: int) -> np.ndarray:
         step = self.fov_rad / max(n - 1, 1) if n % 2 else self.fov_rad / n
         return self.start_angle_rad + np.arange(n) * step
-
-
-@dataclass(frozen=True)
-class LogScan:
-    """One laser reading: the scan (stamped with ipc_timestamp) and the odometry pose."""
-
-    scan: LaserScan
-    T_odom_robot: np.ndarray
-    line: int
-
-
-@dataclass
-class CarmenLog:
-    path: Path
-    scans: list[LogScan] = field(default_factory=list)
-    odometry: list[tuple[float, np.ndarray]] = field(default_factory=list)  # ODOM (t, pose)
-    skipped: dict[str, int] = field(default_factory=dict)  # other message types, counted
-
-    @property
-    def stamps_s(self) -> np.ndarray:
-        return np.array([s.scan.stamp_s for s in self.scans])
-
-    @property
-    def odometry_poses(self) -> np.ndarray:
-        return np.array([s.T_odom_robot for s in self.scans]).reshape(-1, 3)
 
 
 def _ranges(tok: list[str], a: int, b: int, max_range_m: float) -> np.ndarray:
@@ -144,7 +120,7 @@ def _read_text(path: Path) -> str:
 
 
 def read_carmen(path: str | Path, layout: LaserLayout | None = None,
-                max_scans: int | None = None) -> CarmenLog:
+                max_scans: int | None = None) -> LaserLog:
     """Parse a CARMEN log; a malformed FLASER/ROBOTLASER1/ODOM line raises LogFormatError with
     the file and line number."""
     path = Path(path)
@@ -155,7 +131,7 @@ def read_carmen(path: str | Path, layout: LaserLayout | None = None,
         raise LogFormatError(f"cannot read log ({err.strerror})", path) from None
     except UnicodeDecodeError:
         raise LogFormatError("not a text file", path) from None
-    out = CarmenLog(path)
+    out = LaserLog(path)
     parsers = {"FLASER": _parse_flaser, "ROBOTLASER1": _parse_robotlaser1}
     for lineno, raw in enumerate(text.splitlines(), start=1):
         tok = raw.split()
