@@ -19,8 +19,8 @@ down, draws the map the usual way up):
   ``metrics/loop_closures`` (log SLAM): scalars.
 
 Timelines: ``step`` (sequence) and ``sim_time`` (duration) for explore; ``scan`` (sequence) and
-``scan_stamp`` (timestamp: the scan's stamp) for a log. A log's per-scan ``map/scan`` is the current scan in the
-map frame.
+``scan_stamp`` (timestamp: the scan's stamp) for a log, where ``map/scan`` is the current scan
+in the map frame. (rerun adds its own ``log_time``, the wall clock.)
 """
 
 from __future__ import annotations
