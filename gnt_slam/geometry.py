@@ -100,16 +100,18 @@ def se2_exp(xi: np.ndarray) -> np.ndarray:
 
 
 def interpolate_poses(t_query_s: np.ndarray, t_s: np.ndarray, T_a_b: np.ndarray) -> np.ndarray:
-    """Poses (M, 3) at ``t_query_s`` by SE(2) interpolation of stamped poses (t_s (N,) strictly
-    increasing, T_a_b (N, 3)): T(t) = T_i exp(alpha log(T_i^-1 T_i+1)), alpha = (t - t_i) /
-    (t_i+1 - t_i), the constant-twist motion between the two samples (an arc of a circle at
-    constant speed). Queries outside [t_0, t_N-1] are clamped to the end poses."""
+    """Poses (M, 3) at ``t_query_s`` by SE(2) interpolation of stamped poses (t_s (N,)
+    non-decreasing, T_a_b (N, 3); of two equal stamps the first counts):
+    T(t) = T_i exp(alpha log(T_i^-1 T_i+1)), alpha = (t - t_i) / (t_i+1 - t_i), the
+    constant-twist motion between the two samples (an arc of a circle at constant speed).
+    Queries outside [t_0, t_N-1] are clamped to the end poses."""
     t_query_s = np.atleast_1d(np.asarray(t_query_s, dtype=float))
     T_a_b = np.asarray(T_a_b, dtype=float).reshape(-1, 3)
     if len(T_a_b) == 1:
         return np.repeat(T_a_b, len(t_query_s), axis=0)
     i = np.clip(np.searchsorted(t_s, t_query_s, side="right") - 1, 0, len(t_s) - 2)
-    alpha = np.clip((t_query_s - t_s[i]) / (t_s[i + 1] - t_s[i]), 0.0, 1.0)
+    dt_s = t_s[i + 1] - t_s[i]
+    alpha = np.clip((t_query_s - t_s[i]) / np.where(dt_s > 0.0, dt_s, 1.0), 0.0, 1.0)
     T_i = T_a_b[i]
     c, s = np.cos(T_i[:, 2]), np.sin(T_i[:, 2])
     d = T_a_b[i + 1] - T_i

@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 
 SCAN_TYPE = "sensor_msgs/msg/LaserScan"
 ODOMETRY_TYPE = "nav_msgs/msg/Odometry"
-TF_TYPE = "tf2_msgs/msg/TFMessage"
+TF_TYPES = ("tf2_msgs/msg/TFMessage", "tf/msg/tfMessage")  # ROS 2 / noetic, older ROS 1
 STAMP_TOLERANCE_S = 1e-6  # a scan this close outside the odometry span is still interpolated
 
 
@@ -117,7 +117,7 @@ def _read_messages(path: Path, bag_topics: BagTopics):
             topics = reader.topics
             odom_topic = _odom_topic(topics, bag_topics.odom_topic)
             _check_topic(path, topics, bag_topics.scan_topic, (SCAN_TYPE,))
-            _check_topic(path, topics, odom_topic, (ODOMETRY_TYPE, TF_TYPE))
+            _check_topic(path, topics, odom_topic, (ODOMETRY_TYPE, *TF_TYPES))
             wanted = {bag_topics.scan_topic, odom_topic}
             connections = [c for c in reader.connections if c.topic in wanted]
             for index, (conn, _t_ns, raw) in enumerate(reader.messages(connections=connections)):

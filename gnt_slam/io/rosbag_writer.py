@@ -19,6 +19,7 @@ import numpy as np
 from gnt_slam.scan import LaserScan
 
 LASER_FRAME = "laser"
+TF_MESSAGE_MSG = "geometry_msgs/TransformStamped[] transforms"  # tf2_msgs/TFMessage.msg
 
 
 class BagFormat(StrEnum):
@@ -90,10 +91,11 @@ def _open_writer(path: Path, fmt: BagFormat):
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import StoragePlugin
     from rosbags.rosbag2 import Writer as Writer2
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     if fmt is BagFormat.ROS1:
-        store = get_typestore(Stores.ROS1_NOETIC)
+        store = get_typestore(Stores.ROS1_NOETIC)  # has no tf2_msgs: register its one message
+        store.register(get_types_from_msg(TF_MESSAGE_MSG, "tf2_msgs/msg/TFMessage"))
         return Writer1(path), store, store.serialize_ros1, True
     plugin = StoragePlugin.MCAP if fmt is BagFormat.MCAP else StoragePlugin.SQLITE3
     store = get_typestore(Stores.ROS2_HUMBLE)

@@ -1,0 +1,62 @@
+"""The real mit-csail log (Kümmerle et al. 2009, CC-BY) as ROS bags: the first PREFIX_SCANS
+scans written as ROS 2 (sqlite3, mcap) and ROS 1 bags, no return as +inf, then `gnt-slam slam
+--bag` must give the relation error of `gnt-slam slam --log` on the same scans (within 10 %),
+measured on the relations inside that span.
+
+The log's odometry is its pose at each scan (FLASER), so a faithful bag has an odometry message
+at each scan's stamp: nav_msgs/Odometry in the ROS 2 bags, the same poses as tf only in the ROS 1
+bag. (Interpolation between odometry messages is checked exactly on synthetic arcs in
+test_rosbag.py; on this prefix the SLAM is too sensitive for a shifted-odometry comparison:
+odometry stamped 5 ms before each scan, 17 mm at the log's largest odometry step, moves the
+error from 0.078 m to 0.055 m, and to 0.166 m with the bag's float32 ranges.)
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gnt_slam.cli import main
+from gnt_slam.io.carmen import read_carmen
+from gnt_slam.io.rosbag_writer import BagFormat, write_bag
+
+DATA = Path(__file__).resolve().parents[2].parent / "shared/data"
+LOG, RELATIONS = DATA / "mit-csail.clf", DATA / "mit-csail.relations"
+pytestmark = [pytest.mark.slow,  # four SLAM runs of 500 scans: ~18 s on one core
+              pytest.mark.skipif(not (LOG.exists() and RELATIONS.exists()),
+                                 reason=f"real log or relations not found under {DATA}")]
+PREFIX_SCANS = 500  # 106 s of the log, 274 relations inside it
+TOLERANCE = 0.10
+
+
+def _slam(tmp: Path, name: str, *source: str) -> dict:
+    out = tmp / name
+    assert main(["slam", *source, "--relations", str(RELATIONS), "--out", str(out)]) == 0
+    return json.loads((out / "relations.json").read_text())["slam"]
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bags")
+    log = read_carmen(LOG, max_scans=PREFIX_SCANS)
+    scans = [s.scan for s in log.scans]
+    at_scans = list(zip(log.stamps_s, log.odometry_poses, strict=True))
+    results = {"carmen": _slam(tmp, "carmen", "--log", str(LOG), "--max-scans",
+                               str(PREFIX_SCANS))}
+    bags = {BagFormat.SQLITE3: write_bag(tmp / "ros2_sqlite3", scans, at_scans),
+            BagFormat.MCAP: write_bag(tmp / "ros2_mcap", scans, at_scans, BagFormat.MCAP),
+            BagFormat.ROS1: write_bag(tmp / "ros1.bag", scans, at_scans, BagFormat.ROS1,
+                                      as_tf=True)}
+    for fmt, bag in bags.items():
+        results[fmt.value] = _slam(tmp, f"out_{fmt.value}", "--bag", str(bag))
+    return results
+
+
+@pytest.mark.parametrize("fmt", [BagFormat.SQLITE3, BagFormat.MCAP, BagFormat.ROS1])
+def test_bag_gives_the_carmen_relation_error(runs, fmt):
+    carmen, bag = runs["carmen"], runs[fmt.value]
+    assert carmen["matched"] > 200 and bag["matched"] == carmen["matched"]
+    assert bag["trans_mean_m"] == pytest.approx(carmen["trans_mean_m"], rel=TOLERANCE)
+    assert bag["rot_mean_deg"] == pytest.approx(carmen["rot_mean_deg"], rel=TOLERANCE)
