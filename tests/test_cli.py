@@ -32,6 +32,8 @@ USAGE_ERRORS = [
     (["benchmark", "--worlds", "office"], "gnt-slam benchmark", "Missing option '--out'"),
     (["slam", "--lgo", "x.clf"], "gnt-slam slam", "No such option: --lgo"),
     (["slam", "--log", "x.clf", "--max-scans", "many"], "gnt-slam slam", "'--max-scans'"),
+    (["slam", "--out", "s"], "gnt-slam slam", "give exactly one of --log FILE or --bag PATH"),
+    (["slam", "--log", "x.clf", "--bag", "x.bag"], "gnt-slam slam", "exactly one of"),
     (["worlds", "--rendr", "x"], "gnt-slam worlds", "No such option: --rendr"),
     (["worlds", "extra"], "gnt-slam worlds", "unexpected extra argument"),
     (["explroe", "--world", "office"], "gnt-slam", "No such command 'explroe'"),
@@ -44,6 +46,7 @@ LIBRARY_ERRORS = [
     (["benchmark", "--worlds", "office", "--seeds", "4-2", "--out", "{tmp}/b"], "--seeds"),
     (["benchmark", "--worlds", "office", "--workers", "0", "--out", "{tmp}/b"], "--workers"),
     (["slam", "--log", "{tmp}/missing.clf", "--out", "{tmp}/s"], "missing.clf"),
+    (["slam", "--bag", "{tmp}/missing.bag", "--out", "{tmp}/s"], "missing.bag: no such bag"),
 ]
 
 
