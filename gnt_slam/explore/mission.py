@@ -199,6 +199,8 @@ class Mission:
             self.nav.set_goal(decision.goal_xy)
             cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s,
                                 self._obs.scan.points_robot_xy())
+            if cmd.blocked:  # the laser's bumper: the way ahead is narrower than the grid
+                self.grid_builder.add_contact(T_map_robot, forward=True)
             self._nav_status = cmd.status
             return cmd.v_mps, cmd.omega_radps
 

@@ -36,6 +36,7 @@ class NavCommand:
     v_mps: float
     omega_radps: float
     status: NavStatus
+    blocked: bool = False  # the live scan stopped the robot short of an unmapped obstacle
 
 
 class Navigator:
@@ -57,6 +58,7 @@ class Navigator:
         self.bumps = 0
         self._goal_bumps = 0  # bumper contacts since the goal was set
         self._bumped_replan = False  # the next replan follows a contact, not new map
+        self._blocked = False  # the live scan blocked the last forward command
         self._anchor_xy: np.ndarray | None = None  # oscillation check: where the robot was ...
         self._anchor_s = 0.0  # ... and how long it has stayed within oscillation_distance_m
 
@@ -207,10 +209,17 @@ class Navigator:
         if self._in_narrow_passage(T_map_robot, grid):  # creep through tight doorways
             v_mps = min(v_mps, self.config.narrow_speed_mps)
         if scan_points_robot_xy is not None:
-            cfg = self.config
-            v_mps, omega_radps = admissible_command(
-                v_mps, omega_radps, scan_points_robot_xy,
-                self.controller.robot.radius_m + cfg.safety_margin_m, cfg.safety_horizon_s)
+            cfg, robot = self.config, self.controller.robot
+            v_mps, omega_radps, blocked = admissible_command(
+                v_mps, omega_radps, scan_points_robot_xy, robot.radius_m + cfg.safety_margin_m,
+                cfg.safety_horizon_s, robot.max_omega_radps)
+            was_blocked, self._blocked = self._blocked, blocked
+            if blocked and not was_blocked:  # a contact seen coming: replan around it
+                self._goal_bumps += 1
+                self._bumped_replan = True
+                self.path_xy = None
+            if blocked:  # turn on the spot until an arc opens (no need to back away)
+                return NavCommand(0.0, omega_radps, NavStatus.MOVING, blocked=not was_blocked)
         return NavCommand(v_mps, omega_radps, NavStatus.MOVING)
 
     def _in_narrow_passage(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:

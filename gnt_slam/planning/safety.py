@@ -13,9 +13,11 @@ Burgard and Thrun, "The dynamic window approach to collision avoidance", IEEE RA
              touches a scan point, looked ahead over horizon_s at the commanded speed,
     v_adm  = min(v, s_free / horizon_s),   omega_adm = omega * v_adm / v  (the same arc).
 
-A blocked arc leaves the robot turning on the spot toward its path (the controller's omega),
-and a goal it can never reach this way is given up by the navigator's progress checks.
-Backwards motion is not checked: the laser looks forward.
+When the commanded arc is blocked, the other arcs of the window are tried, nearest first; when
+all are, the robot turns on the spot and the navigator treats it as a contact the laser saw
+coming (a bumper that fires before the touch): the place goes into the grid's contact layer and
+the goal is replanned, then given up after max_bumps_per_goal. Backwards motion is not checked:
+the laser looks forward.
 """
 
 from __future__ import annotations
@@ -25,27 +27,46 @@ import numpy as np
 from gnt_slam.geometry import unicycle_arc
 
 _ARC_SAMPLES = 10
+_FAN_ARCS = 13  # the arcs of the dynamic window tried when the commanded one is blocked
+_APPROACH_TOLERANCE_M = 0.01  # closer than now by less than this is range noise
+_MIN_SPEED_FRACTION = 0.5  # an arc is usable when it allows this much of the commanded speed
+
+
+def admissible_speed(v_mps: float, omega_radps: float, points_robot_xy: np.ndarray,
+                     clearance_m: float, horizon_s: float) -> float:
+    """v_adm = min(v, s_free / horizon_s) on the arc of (v, omega) (module docstring)."""
+    t_s = horizon_s * np.arange(1, _ARC_SAMPLES + 1) / _ARC_SAMPLES
+    arc_xy = unicycle_arc(np.zeros(3), v_mps, omega_radps, t_s)[:, :2]
+    d_m = np.hypot(*(arc_xy[:, None, :] - points_robot_xy[None, :, :]).transpose(2, 0, 1))
+    # a sample is blocked when the disc is inside the clearance there AND nearer the scan than
+    # it is now: a robot already that close to a wall (range noise, a tight doorway) may still
+    # drive along it or away from it
+    d_m = d_m.min(axis=1)
+    now_m = float(np.hypot(*points_robot_xy.T).min())
+    hit = (d_m < clearance_m) & (d_m < now_m - _APPROACH_TOLERANCE_M)
+    if not hit.any():
+        return v_mps
+    k = int(np.argmax(hit))  # first sample inside the clearance disc
+    s_free_m = v_mps * (t_s[k - 1] if k > 0 else 0.0)
+    return min(v_mps, s_free_m / horizon_s)
 
 
 def admissible_command(v_mps: float, omega_radps: float, points_robot_xy: np.ndarray,
-                       clearance_m: float, horizon_s: float) -> tuple[float, float]:
-    """(v, omega) scaled down along the same arc so the robot can stop short of the scan."""
+                       clearance_m: float, horizon_s: float, max_omega_radps: float
+                       ) -> tuple[float, float, bool]:
+    """(v, omega, blocked): the command slowed along its arc so the robot can stop short of
+    the scan; if that leaves under half the speed, the arc of the dynamic window closest to the
+    commanded one that allows it (the controller steers back to the path next step); if none
+    does, turn on the spot (blocked = True: the way ahead is narrower than the map says)."""
     if v_mps <= 0.0 or len(points_robot_xy) == 0:
-        return v_mps, omega_radps
-    t_s = horizon_s * np.arange(1, _ARC_SAMPLES + 1) / _ARC_SAMPLES
-    arc_xy = unicycle_arc(np.zeros(3), v_mps, omega_radps, t_s)[:, :2]
-    # only points the disc can reach over the horizon matter
-    reach_m = v_mps * horizon_s + clearance_m
+        return v_mps, omega_radps, False
+    reach_m = v_mps * horizon_s + clearance_m  # only points the disc can reach matter
     near = points_robot_xy[np.hypot(*points_robot_xy.T) <= reach_m]
     if len(near) == 0:
-        return v_mps, omega_radps
-    d_m = np.hypot(*(arc_xy[:, None, :] - near[None, :, :]).transpose(2, 0, 1)).min(axis=1)
-    hit = d_m < clearance_m
-    if not hit.any():
-        return v_mps, omega_radps
-    k = int(np.argmax(hit))  # first sample inside the clearance disc
-    s_free_m = v_mps * (t_s[k - 1] if k > 0 else 0.0)
-    v_adm = min(v_mps, s_free_m / horizon_s)
-    if v_adm <= 1e-3:
-        return 0.0, omega_radps  # blocked: turn toward the path on the spot
-    return v_adm, omega_radps * v_adm / v_mps
+        return v_mps, omega_radps, False
+    fan = np.linspace(-max_omega_radps, max_omega_radps, _FAN_ARCS)
+    for omega in [omega_radps, *fan[np.argsort(np.abs(fan - omega_radps))]]:
+        v_adm = admissible_speed(v_mps, float(omega), near, clearance_m, horizon_s)
+        if v_adm >= _MIN_SPEED_FRACTION * v_mps:
+            return v_adm, float(omega) * v_adm / v_mps, False
+    return 0.0, omega_radps, True

@@ -3,43 +3,61 @@
 import numpy as np
 import pytest
 
-from gnt_slam.planning.safety import admissible_command
+from gnt_slam.planning.safety import admissible_command, admissible_speed
 
-RADIUS_M, HORIZON_S = 0.25, 1.0
+RADIUS_M, HORIZON_S, OMEGA_MAX = 0.25, 1.0, 1.2
 
 
-def _wall_ahead(distance_m: float) -> np.ndarray:
-    y = np.linspace(-1.0, 1.0, 81)
+def _wall_ahead(distance_m: float, half_width_m: float = 1.0) -> np.ndarray:
+    y = np.linspace(-half_width_m, half_width_m, 81)
     return np.column_stack([np.full_like(y, distance_m), y])
 
 
+def _check(v, omega, points):
+    return admissible_command(v, omega, points, RADIUS_M, HORIZON_S, OMEGA_MAX)
+
+
 def test_a_clear_arc_keeps_the_command():
-    assert admissible_command(0.5, 0.2, _wall_ahead(3.0), RADIUS_M, HORIZON_S) == (0.5, 0.2)
-
-
-@pytest.mark.parametrize("wall_m", [0.4, 0.55, 0.7])
-def test_the_robot_can_stop_short_of_a_wall_ahead(wall_m):
-    v, omega = admissible_command(0.5, 0.0, _wall_ahead(wall_m), RADIUS_M, HORIZON_S)
-    free_m = wall_m - RADIUS_M  # the disc touches the wall after this much straight travel
-    assert 0.0 <= v < 0.5
-    assert v * HORIZON_S <= free_m + 1e-9  # it could stop in time at the admissible speed
-    assert v * HORIZON_S >= free_m - 0.5 * HORIZON_S / 10 - 1e-9  # and not much slower
-    assert omega == 0.0
-
-
-def test_a_blocked_arc_turns_on_the_spot_and_keeps_the_arc_otherwise():
-    v, omega = admissible_command(0.5, 0.8, _wall_ahead(0.2), RADIUS_M, HORIZON_S)
-    assert v == 0.0 and omega == 0.8
-    v, omega = admissible_command(0.5, 0.1, _wall_ahead(0.6), RADIUS_M, HORIZON_S)
-    assert 0.0 < v < 0.5 and omega == pytest.approx(0.1 * v / 0.5)  # same curvature
-
-
-def test_backing_up_and_an_empty_scan_are_not_limited():
-    assert admissible_command(-0.1, 0.0, _wall_ahead(0.1), RADIUS_M, HORIZON_S) == (-0.1, 0.0)
-    assert admissible_command(0.5, 0.0, np.zeros((0, 2)), RADIUS_M, HORIZON_S) == (0.5, 0.0)
+    assert _check(0.5, 0.2, _wall_ahead(3.0)) == (0.5, 0.2, False)
 
 
 def test_a_wall_beside_a_straight_path_does_not_slow_it():
     x = np.linspace(0.0, 2.0, 81)
     side = np.column_stack([x, np.full_like(x, 0.3)])  # 0.3 m to the left, disc 0.25
-    assert admissible_command(0.5, 0.0, side, RADIUS_M, HORIZON_S) == (0.5, 0.0)
+    assert _check(0.5, 0.0, side) == (0.5, 0.0, False)
+
+
+def test_the_robot_slows_to_stop_short_of_a_wall_ahead():
+    wall_m = 0.6
+    v, omega, blocked = _check(0.5, 0.0, _wall_ahead(wall_m, half_width_m=3.0))
+    free_m = wall_m - RADIUS_M  # the disc touches the wall after this much straight travel
+    assert not blocked and omega == 0.0
+    assert 0.25 <= v < 0.5
+    assert v * HORIZON_S <= free_m + 1e-9  # it could stop in time at the admissible speed
+
+
+def test_a_wall_too_close_to_pass_or_swerve_blocks_the_robot():
+    v, omega, blocked = _check(0.5, 0.3, _wall_ahead(0.4, half_width_m=3.0))
+    assert blocked and v == 0.0 and omega == 0.3  # turns on the spot toward its path
+
+
+def test_a_post_ahead_is_passed_on_the_nearest_free_arc():
+    post = np.array([[0.48, 0.0]])  # straight on: under half the speed
+    v, omega, blocked = _check(0.5, 0.0, post)
+    assert not blocked and omega != 0.0 and v >= 0.25
+    # the arc chosen keeps its speed when checked again
+    assert admissible_speed(v, omega, post, RADIUS_M, HORIZON_S) == pytest.approx(v)
+
+
+def test_backing_up_and_an_empty_scan_are_not_limited():
+    assert _check(-0.1, 0.0, _wall_ahead(0.1)) == (-0.1, 0.0, False)
+    assert _check(0.5, 0.0, np.zeros((0, 2))) == (0.5, 0.0, False)
+
+
+def test_near_a_wall_the_robot_may_move_along_or_away_but_not_closer():
+    x = np.linspace(-1.0, 2.0, 121)
+    wall = np.column_stack([x, np.full_like(x, 0.22)])  # inside the 0.25 clearance already
+    assert _check(0.3, 0.0, wall)[2] is False  # along it
+    assert _check(0.3, -0.5, wall)[2] is False  # turning away (to the right)
+    v, omega, _ = _check(0.3, 1.2, wall)  # turning into it: another arc of the window
+    assert omega < 1.2
