@@ -1,12 +1,20 @@
-"""Coverage: convex room from its centre is 1, walls block sight, incremental == batch."""
+"""Coverage: convex room from its centre is 1, walls block sight, an L-shaped room against the
+exact area of its visibility polygons."""
 
 import numpy as np
 import pytest
+from shapely.geometry import Point, Polygon
 
 from gnt_slam.config import LaserConfig
-from gnt_slam.eval.coverage import CoverageTracker, coverage_from_trajectory
+from gnt_slam.eval.coverage import (
+    DEFAULT_RESOLUTION_M,
+    CoverageTracker,
+    coverage_from_trajectory,
+)
 from gnt_slam.world import load_world, world_from_dict
 
+L_ROOM = {"boundary": [[0, 0], [6, 0], [6, 2], [2, 2], [2, 6], [0, 6], [0, 0]],
+          "start": [4.0, 1.0, 0.0]}  # two 2 m wide arms meeting at the reflex corner (2, 2)
 ROOM = {"boundary": [[0, 0], [6, 0], [6, 5], [0, 5], [0, 0]], "start": [3.0, 2.5, 0.0]}
 
 
@@ -35,17 +43,48 @@ def test_wall_blocks_line_of_sight_and_unreachable_space_is_excluded():
     assert cov.update(world.start) == 1.0
 
 
-def test_incremental_equals_batch_on_a_trajectory():
-    world = load_world("paper_corridor")
-    laser = LaserConfig()
-    xs = np.linspace(1.0, 11.0, 25)
-    poses = np.column_stack([xs, np.full_like(xs, 0.8), np.linspace(0, 1.5, 25)])
+def l_room_visible_polygon(x_m: float, y_m: float) -> Polygon:
+    """The exact visibility polygon of L_ROOM from (x, y) in its horizontal arm (x > 2, y < 2),
+    by hand: the whole arm (convex) plus the triangle of the vertical arm left of the line from
+    the pose through the reflex corner (2, 2), which meets the left wall x = 0 at y0."""
+    y0_m = 2.0 + 2.0 * (2.0 - y_m) / (x_m - 2.0)
+    assert y0_m <= 6.0
+    return Polygon([(0, 0), (6, 0), (6, 2), (2, 2), (0, y0_m)])
+
+
+def field_of_view_half_plane(x_m: float, y_m: float, theta_rad: float) -> Polygon:
+    """The points in front of the pose (a 180 degree field of view), as a big rectangle."""
+    xy = np.array([x_m, y_m])
+    ahead = 20.0 * np.array([np.cos(theta_rad), np.sin(theta_rad)])
+    left = np.array([-ahead[1], ahead[0]])
+    return Polygon([xy - left, xy + left, xy + left + ahead, xy - left + ahead])
+
+
+def test_coverage_of_an_l_shaped_room_is_the_exact_visible_area():
+    """Coverage after each pose of a trajectory equals the area of the union of the exact
+    visibility polygons (cut to the range disc and the field of view) over the area of the
+    room, by shapely: an independent computation (no rays, no raster). The reflex corner hides
+    part of the room, the 4 m range and the 180 degree field of view bite."""
+    world = world_from_dict(L_ROOM)
+    room = Polygon(L_ROOM["boundary"])
+    assert room.area == pytest.approx(20.0)
+    # the raster's free cells are those no wall touches: the room shrunk by one cell (0.05 m)
+    free = room.buffer(-DEFAULT_RESOLUTION_M, join_style="mitre")
+    laser = LaserConfig(fov_rad=np.pi, max_range_m=4.0)
+    poses = np.array([[5.0, 1.0, np.pi], [4.0, 1.0, 0.0], [3.0, 0.5, np.pi / 2]])
     tracker = CoverageTracker(world, laser)
     incremental = [tracker.update(T) for T in poses]
-    batch = coverage_from_trajectory(world, laser, poses)
-    np.testing.assert_array_equal(incremental, batch)
-    assert np.all(np.diff(incremental) >= 0.0)
-    assert 0.2 < incremental[-1] < 0.9
+    seen, expected = Polygon(), []
+    for x, y, theta in poses:
+        disc = Point(x, y).buffer(laser.max_range_m, quad_segs=256)
+        visible = l_room_visible_polygon(x, y) & disc & field_of_view_half_plane(x, y, theta)
+        seen = seen | (visible & free)
+        expected.append(seen.area / free.area)
+    assert 0.3 < expected[0] < expected[1] < expected[2] < 1.0  # each pose adds area
+    # cell centres against exact areas: the cells cut by the polygons' edges differ
+    np.testing.assert_allclose(incremental, expected, atol=0.002)
+    np.testing.assert_allclose(coverage_from_trajectory(world, laser, poses), expected,
+                               atol=0.002)
 
 
 def test_raster_world_uses_its_own_resolution():
