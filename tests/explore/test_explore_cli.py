@@ -1,20 +1,19 @@
 """End to end through the CLI: `gnt-slam explore` on a small world writes a complete run folder."""
 
 import json
+from pathlib import Path
 
 import gtsam
 import numpy as np
 import open3d as o3d
 import pytest
+import shapely
 import yaml
 
 from gnt_slam.cli import main
-from gnt_slam.config import GntSlamConfig
-from gnt_slam.eval.coverage import coverage_from_trajectory
 from gnt_slam.explore import mission as mission_module
 from gnt_slam.explore.run import run_explore
 from gnt_slam.io.tum import read_tum
-from gnt_slam.world import load_world
 
 METRIC_TYPES = {
     "world": str, "strategy": str, "mapping": str, "seed": int, "terminated": str,
@@ -23,6 +22,7 @@ METRIC_TYPES = {
     "ate_rmse_odom_m": float, "loop_closures": int, "keyframes": int, "gnt_nodes": int,
     "gap_events": dict, "timing_ms": dict,
 }
+WORLDS = Path(__file__).resolve().parents[2] / "worlds"
 FILES = [
     "config.yaml", "metrics.json", "trajectory_gt.tum", "trajectory_est.tum",
     "trajectory_odom.tum", "pose_graph.g2o", "map.ply", "map.pgm", "map.yaml",
@@ -93,12 +93,61 @@ def test_files_parse(run_dir):
     assert config["seed"] == 1 and config["explore"]["max_steps"] == 150
 
 
-def test_coverage_recomputed_from_true_trajectory_matches(run_dir):
+def visibility_fan_xy(walls, x_m: float, y_m: float, theta_rad: float, fov_rad: float,
+                      max_range_m: float, n_rays: int = 1441) -> np.ndarray:
+    """The polygon the laser sees from a pose, by GEOS (shapely), not by gnt_slam's raycaster:
+    each ray is a segment of max range; its range is the distance to its nearest intersection
+    with the walls. A fan of less than a full circle has the pose as a vertex."""
+    bearings = theta_rad + np.linspace(-fov_rad / 2, fov_rad / 2, n_rays)
+    ends = np.column_stack([x_m + max_range_m * np.cos(bearings),
+                            y_m + max_range_m * np.sin(bearings)])
+    rays = shapely.linestrings(np.stack([np.tile([x_m, y_m], (n_rays, 1)), ends], axis=1))
+    hits = shapely.intersection(rays, walls)
+    ranges = np.where(shapely.is_empty(hits), max_range_m,
+                      shapely.distance(shapely.Point(x_m, y_m), hits))
+    fan = np.column_stack([x_m + ranges * np.cos(bearings), y_m + ranges * np.sin(bearings)])
+    return np.vstack([[x_m, y_m], fan])
+
+
+def test_coverage_matches_an_independent_polygon_computation(run_dir):
+    """metrics.json's coverage against the area of the union of the laser's visibility
+    polygons from the recorded true poses (GEOS rays, exact areas; the world read from its
+    YAML by hand), over the free area; free cells are those no wall touches: the free polygon
+    shrunk by one 0.05 m cell."""
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    _, poses = read_tum(run_dir / "trajectory_gt.tum")
-    world = load_world("paper_corridor")
-    recomputed = coverage_from_trajectory(world, GntSlamConfig().sim.laser, poses)[-1]
-    assert abs(recomputed - metrics["coverage"]) <= 0.01
+    laser = yaml.safe_load((run_dir / "config.yaml").read_text())["sim"]["laser"]
+    doc = yaml.safe_load((WORLDS / "paper_corridor.yaml").read_text())
+    room = shapely.Polygon(doc["boundary"])
+    free = room.buffer(-0.05, join_style="mitre")
+    assert not doc["obstacles"] and free.geom_type == "Polygon"  # one reachable component
+    rows = np.loadtxt(run_dir / "trajectory_gt.tum")  # t x y z qx qy qz qw
+    yaw = 2.0 * np.arctan2(rows[:, 6], rows[:, 7])
+    fans = [shapely.Polygon(visibility_fan_xy(room.boundary, x, y, th, laser["fov_rad"],
+                                              laser["max_range_m"]))
+            for x, y, th in zip(rows[:, 1], rows[:, 2], yaw, strict=True)]
+    seen = shapely.union_all([f.buffer(0) for f in fans]) & free
+    expected = seen.area / free.area
+    assert 0.2 < expected < 1.0
+    assert metrics["coverage"] == pytest.approx(expected, abs=0.005)
+
+
+def test_ate_matches_a_recomputation_from_the_tum_files(run_dir):
+    """ATE (SLAM and odometry) recomputed with plain numpy from the written TUM files: each
+    keyframe stamp of trajectory_est.tum matched to the same stamp of trajectory_gt.tum and
+    trajectory_odom.tum. Finite, non-zero (odometry is noisy) and equal to metrics.json."""
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    gt, odom, est = (np.loadtxt(run_dir / f"trajectory_{n}.tum") for n in ("gt", "odom", "est"))
+    idx = np.array([np.argmin(np.abs(gt[:, 0] - t)) for t in est[:, 0]])
+    assert np.allclose(gt[idx, 0], est[:, 0], atol=1e-6)  # keyframes are steps
+    assert np.allclose(odom[:, 0], gt[:, 0])
+
+    def rmse(a: np.ndarray, b: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.sum((a[:, 1:3] - b[:, 1:3]) ** 2, axis=1))))
+
+    ate_slam, ate_odom = rmse(est, gt[idx]), rmse(odom[idx], gt[idx])
+    assert 0.0 < ate_slam < 0.5 and 0.0 < ate_odom < 2.0
+    assert metrics["ate_rmse_m"] == pytest.approx(ate_slam, abs=2e-4)
+    assert metrics["ate_rmse_odom_m"] == pytest.approx(ate_odom, abs=2e-4)
 
 
 def test_bad_world_is_one_line_and_exit_2(tmp_path, capsys):
