@@ -92,14 +92,27 @@ def test_scripted_exploration_completes_with_every_leaf_primitive(scripted, inva
 
 def test_loop_terminates_only_with_map_aware_primitives(scripted):
     """A faux gap around a block never disappears while it is chased (wall following round the
-    loop); the map sees a quarter of its hidden space per lap segment."""
-    results = {on: chase_round_the_block(scripted, on, step_cap=40) for on in (True, False)}
-    assert results[True] == (True, math.ceil(0.9 / 0.25))
-    # the classic tree keeps chasing the same non-primitive gap until the step cap
-    assert results[False] == (False, 40)
+    loop); the map sees a quarter of its hidden space per lap segment. With map-aware
+    primitives the leaf is relabelled at the first step whose seen fraction reaches
+    seen_fraction_primitive (0.9: the fourth, at 1.0), and the tree is complete there. The
+    classic tree ignores the map: the same non-primitive gap stays the target although its
+    hidden space is all seen."""
+    config = GntConfig(warmup_steps=1)
+    expected_relabel_step = math.ceil(config.seen_fraction_primitive / 0.25)
+    aware = chase_round_the_block(scripted, map_aware=True, step_cap=40)
+    assert aware["complete"] and aware["targets"] == [1] * expected_relabel_step
+    assert aware["relabels"] == [(expected_relabel_step, 1)]
+    assert aware["fractions"][-1] == 1.0
+    classic = chase_round_the_block(scripted, map_aware=False, step_cap=40)
+    assert not classic["complete"] and set(classic["targets"]) == {1}
+    assert classic["relabels"] == [] and classic["non_primitive_leaves"] == [1]
+    # the hidden space was all seen from the fourth step on: only the map could have ended it
+    assert classic["fractions"][expected_relabel_step - 1:] == [1.0] * (40 - 3)
 
 
-def chase_round_the_block(scripted, map_aware: bool, step_cap: int) -> tuple[bool, int]:
+def chase_round_the_block(scripted, map_aware: bool, step_cap: int) -> dict:
+    """Chase the one faux gap (id 1) while the map sees 0.25 more of its hidden space each step;
+    returns the target at each step, the relabel events, the seen fractions, completion."""
     tracker = scripted(["L"])
     seen = {"fraction": 0.0}
 
@@ -108,9 +121,15 @@ def chase_round_the_block(scripted, map_aware: bool, step_cap: int) -> tuple[boo
 
     tree = GapNavigationTree(GntConfig(map_aware_primitives=map_aware, warmup_steps=1))
     tree.apply(0, [], tracker.gaps(), seen_fraction)
-    steps = 0
-    while tree.next_target(lambda gap: 1.0) is not None and steps < step_cap:
-        steps += 1
+    targets, fractions = [], []
+    for step in range(1, step_cap + 1):
+        target = tree.next_target(lambda gap: 1.0)
+        if target is None:
+            break
+        targets.append(target)
         seen["fraction"] = min(1.0, seen["fraction"] + 0.25)
-        tree.apply(steps, [], tracker.gaps(), seen_fraction)
-    return tree.is_complete(), steps
+        fractions.append(seen["fraction"])
+        tree.apply(step, [], tracker.gaps(), seen_fraction)
+    relabels = [(e["step"], *e["after"]) for e in tree.event_log if e["kind"] == "relabel"]
+    return {"complete": tree.is_complete(), "targets": targets, "relabels": relabels,
+            "fractions": fractions, "non_primitive_leaves": tree.non_primitive_leaves()}
