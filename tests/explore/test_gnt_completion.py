@@ -1,6 +1,7 @@
 """Completion of GNT exploration in the full loop (issue 5), with ground-truth poses so that
 only the tree and the gap logic are under test."""
 
+import networkx as nx
 import pytest
 
 from gnt_slam.config import GntSlamConfig
@@ -47,16 +48,32 @@ def test_loop_world_terminates_with_map_aware_primitives():
 
 
 @pytest.mark.slow
-def test_classic_tree_in_the_loop_world_under_a_step_cap():
+def test_classic_tree_in_the_loop_world_stops_with_open_leaves_out_of_sight():
     """Without map-aware primitives (the paper's tree, no frontier fallback) the loop world is
-    not explored to completion: faux gaps round the block and gaps dropped by missed
-    merges leave the tree claiming nothing is left (or chasing) while half the ring is
-    unseen. What it does is recorded here; the note on issue 5 explains it."""
+    not explored: faux gaps round the block merge, the merged gap that hides the open leaves is
+    chased again and again at one place until the place memory refuses it, and gaps dropped by
+    missed merges are orphaned; the tree then has nothing to chase while half the ring is
+    unseen. The run stops by itself ("stuck": no target, and the map's completion test
+    disagrees), long before the step cap; the note on issue 5 explains it."""
     mission = gnt_mission("loop", map_aware=False, fallback=False)
-    terminated = mission.run(1500)
-    tree = mission.strategy.tree
-    # the classic tree does not finish the ring (recorded, not a goal) ...
-    assert terminated != "complete" and mission.coverage.coverage < 0.95
-    # ... and knows it: what it could not explore is still in the tree, orphaned or skipped
-    assert tree.non_primitive_leaves() or tree.orphans or mission.strategy.places.failed_xy
-    assert not any(e["kind"] == "relabel" for e in tree.event_log)  # no map-aware relabels
+    max_steps = 1500
+    assert mission.run(max_steps) == "stuck"
+    assert mission.state.step < max_steps // 2
+    assert 0.4 < mission.coverage.coverage < 0.7  # about half the ring
+    tree, closed = mission.strategy.tree, mission.strategy.leaves_closed_by
+    kinds = {e["kind"] for e in tree.event_log}
+    assert {"merge", "split", "repair"} <= kinds and "relabel" not in kinds
+    assert tree.repairs >= 1 and closed["map"] == 0 and closed["tree"] > 0
+    # the tree knows it is not done: its open leaves are counted, and are orphans or lie under
+    # a visible gap whose place was chased max_chases_per_place times (so nothing is chosen)
+    open_leaves = set(tree.non_primitive_leaves()) | set(tree.orphans)
+    assert not tree.is_complete() and len(tree.orphans) >= 1
+    assert closed["unresolved"] == len(tree.non_primitive_leaves()) + len(tree.orphans)
+    gaps = {g.id: g for g in mission.gap_result.gaps}
+    places, hiding = mission.strategy.places, set()
+    for gap_id in tree.visible_ids():
+        hidden = open_leaves & ({gap_id} | nx.descendants(tree.graph, gap_id))
+        if hidden:
+            assert not places.allows(gaps[gap_id].mean_xy) and not places.failed_xy
+            hiding |= hidden
+    assert hiding | set(tree.orphans) == open_leaves
