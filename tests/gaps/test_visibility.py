@@ -109,7 +109,13 @@ def test_narrow_slot_is_unpassable():
     assert not any(d.passable for d in slot)
 
 
-def test_detections_are_in_anticlockwise_order_from_heading(scenes):
+def test_t_junction_gap_set_is_exact_and_in_anticlockwise_order(scenes):
+    """From (2, 0) facing east, with a map scanned from x = 0..2 (180 degree laser): the west
+    jamb of the north opening (4, 1) hides the side corridor on its left (L), its far side on
+    the side corridor's east wall x = 5.5; the map's rear edge ends both walls at x = 0 (north
+    R, south L); the corridor is longer than the range, so each wall thins out into faux gaps
+    that mirror each other across y = 0 (the scene is symmetric but for the opening). Nothing
+    else: the east jamb (5.5, 1) is a convex corner seen from inside, no discontinuity."""
     segs = scenes.t_junction()
     poses = [(x, 0.0, 0.0) for x in np.arange(0.0, 2.01, 0.4)]
     point_map = scenes.scan_map(segs, poses)
@@ -117,4 +123,19 @@ def test_detections_are_in_anticlockwise_order_from_heading(scenes):
     dets = GapDetector(GapConfig(), ROBOT_RADIUS_M).detect(T, point_map)
     rel = [(d.bearing_rad - T[2]) % (2 * np.pi) for d in dets]
     assert rel == sorted(rel)
-    assert len(dets) >= 3
+    tol_m = 2 * GapConfig().point_radius_m
+    corner = [d for d in dets if np.hypot(*(d.tangent_xy - [4.0, 1.0])) < tol_m]
+    rear = {d.side: d for d in dets if abs(d.tangent_xy[0]) < tol_m}
+    faux = [d for d in dets if d.tangent_xy[0] > 6.0]
+    assert len(corner) == 1 and len(rear) == 2 and len(corner) + len(rear) + len(faux) == len(dets)
+    assert corner[0].side == Side.L and corner[0].far_xy[0] == pytest.approx(5.5, abs=tol_m)
+    assert rear[Side.R].tangent_xy[1] == pytest.approx(1.0, abs=tol_m)
+    assert rear[Side.L].tangent_xy[1] == pytest.approx(-1.0, abs=tol_m)
+    north = sorted((d.tangent_xy[0], d.side) for d in faux if d.tangent_xy[1] > 0)
+    south = sorted((d.tangent_xy[0], d.side) for d in faux if d.tangent_xy[1] < 0)
+    assert north and all(side == Side.L for _, side in north)
+    assert all(side == Side.R for _, side in south)
+    np.testing.assert_allclose([x for x, _ in north], [x for x, _ in south], atol=tol_m)
+    for d in faux:  # within range, the far side further along the same wall
+        assert abs(abs(d.tangent_xy[1]) - 1.0) < tol_m and d.far_xy[0] > d.tangent_xy[0]
+        assert np.hypot(*(d.tangent_xy - T[:2])) < GapConfig().r_max_m
