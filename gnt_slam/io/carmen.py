@@ -15,7 +15,8 @@ default start -pi/2 over pi, with step = fov / (n - 1) for an odd beam count (18
 ends measured) and fov / n for an even one (180, 360: the last beam dropped), the convention of
 CARMEN's and GMapping's log readers.
 
-Real readings: NaN, +-inf and 0 are "no return" and become ``max_range_m`` (they still clear free
+Real readings: NaN, +-inf, 0 and readings at or beyond the max range are "no return" and become
+``max_range_m`` (they still clear free
 space in the occupancy grid, and never become map points); a negative range is malformed.
 ``PARAM robot_frontlaser_offset`` (the laser's x in the robot frame) and
 ``PARAM robot_front_laser_max`` (its no-return range) apply to the FLASER lines after them.
@@ -78,11 +79,12 @@ class CarmenLog:
 
 
 def _ranges(tok: list[str], a: int, b: int, max_range_m: float) -> np.ndarray:
-    """Beam ranges; NaN, inf and 0 become the no-return value ``max_range_m``."""
+    """Beam ranges; NaN, inf, 0 and readings at or beyond ``max_range_m`` become the no-return
+    value ``max_range_m``."""
     r = _floats(tok, a, b)
     if np.any(r < 0.0):
         raise ValueError("negative range reading")
-    return np.where(np.isfinite(r) & (r > 0.0), r, max_range_m)
+    return np.where(np.isfinite(r) & (r > 0.0) & (r < max_range_m), r, max_range_m)
 
 
 def _floats(tok: list[str], a: int, b: int, finite: bool = False) -> np.ndarray:
@@ -111,7 +113,7 @@ def _parse_flaser(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
 
 
 def _parse_robotlaser1(tok: list[str], layout: LaserLayout, line: int) -> LogScan:
-    start, fov, _res, max_range = (float(v) for v in tok[2:6])
+    start, fov, _res, max_range = _floats(tok, 2, 6, finite=True)
     n = _count(tok[8], "beam count")
     max_range_m = min(max_range, layout.max_range_m) if max_range > 0 else layout.max_range_m
     ranges_m = _ranges(tok, 9, 9 + n, max_range_m)
@@ -134,6 +136,15 @@ def _parse_odom(tok: list[str]) -> tuple[float, np.ndarray]:
 # PARAM lines that change the FLASER layout of the lines after them
 _LAYOUT_PARAMS = {"robot_frontlaser_offset": "laser_offset_x_m",
                   "robot_front_laser_max": "max_range_m"}
+
+
+def _layout_value(tok: list[str]) -> float:
+    """The value of a layout PARAM line: finite, and a max range above zero."""
+    value = float(tok[2])
+    if not math.isfinite(value) or (tok[1] == "robot_front_laser_max" and value <= 0.0):
+        raise ValueError(f"{tok[1]} must be a finite{' positive' * (value <= 0.0)} number, "
+                         f"got {tok[2]!r:.30}")
+    return value
 
 
 def _read_text(path: Path) -> str:
@@ -168,7 +179,7 @@ def read_carmen(path: str | Path, layout: LaserLayout | None = None,
             elif kind == "ODOM":
                 out.odometry.append(_parse_odom(tok))
             elif kind == "PARAM" and len(tok) >= 3 and tok[1] in _LAYOUT_PARAMS:
-                layout = replace(layout, **{_LAYOUT_PARAMS[tok[1]]: float(tok[2])})
+                layout = replace(layout, **{_LAYOUT_PARAMS[tok[1]]: _layout_value(tok)})
                 out.skipped[kind] = out.skipped.get(kind, 0) + 1
             else:
                 out.skipped[kind] = out.skipped.get(kind, 0) + 1

@@ -39,6 +39,8 @@ def read_g2o(path: str | Path) -> tuple[dict[int, np.ndarray], list[tuple[int, i
         text = path.read_text()
     except OSError as err:
         raise FileFormatError(f"cannot read g2o file ({err.strerror})", path) from None
+    except UnicodeDecodeError:
+        raise FileFormatError("not a text file", path) from None
     for lineno, line in enumerate(text.splitlines(), start=1):
         tok = line.split()
         try:

@@ -99,3 +99,25 @@ def test_compressed_logs(tmp_path, suffix):
     with opener(path, "wt") as f:
         f.write(_flaser() + "\n")
     assert len(read_carmen(path).scans) == 1
+
+
+@pytest.mark.parametrize("param", ["robot_front_laser_max nan", "robot_front_laser_max -1",
+                                   "robot_front_laser_max 0", "robot_frontlaser_offset inf"])
+def test_a_layout_param_that_is_not_finite_or_positive_is_an_error_with_its_line(tmp_path, param):
+    path = tmp_path / "p.clf"
+    path.write_text(f"PARAM {param}\n" + _flaser() + "\n")
+    with pytest.raises(LogFormatError, match=r"p\.clf:1: malformed PARAM line"):
+        read_carmen(path)
+
+
+def test_readings_beyond_the_max_range_are_no_return_and_robotlaser_angles_finite(tmp_path):
+    path = tmp_path / "m.clf"
+    rl_nan = ("ROBOTLASER1 0 nan 3.14159 0.0174 40.0 0.01 0 3 1.0 2.0 3.0 0 "
+              "5 6 0.3 5.1 6.1 0.31 0 0 0 0 0 99.0 host 0.0")
+    path.write_text("PARAM robot_front_laser_max 1.5\n" + _flaser() + "\n")
+    (scan,) = [s.scan for s in read_carmen(path).scans]
+    assert scan.max_range_m == 1.5 and np.all(scan.ranges_m <= 1.5)
+    assert np.count_nonzero(scan.ranges_m < 1.5) == 4  # 1.0 readings kept, 81.91 is no return
+    path.write_text(rl_nan + "\n")
+    with pytest.raises(LogFormatError, match=r"m\.clf:1: malformed ROBOTLASER1"):
+        read_carmen(path)

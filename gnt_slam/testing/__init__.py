@@ -1,0 +1,1 @@
+"""Test support (hypothesis strategies for fuzzing); a dev-only dependency."""
