@@ -29,6 +29,13 @@ def write_g2o(path: str | Path, keyframes: list[Keyframe], edges: list[GraphEdge
     Path(path).write_text("\n".join(g2o_lines(keyframes, edges)) + "\n")
 
 
+def _finite(tokens: list[str]) -> np.ndarray:
+    values = np.array(tokens, dtype=float)
+    if not np.isfinite(values).all():
+        raise ValueError("non-finite value")
+    return values
+
+
 def read_g2o(path: str | Path) -> tuple[dict[int, np.ndarray], list[tuple[int, int, np.ndarray,
                                                                            np.ndarray]]]:
     """Vertices {id: pose} and edges [(i, j, T_i_j, information 3x3)] of a 2-D g2o file."""
@@ -47,14 +54,15 @@ def read_g2o(path: str | Path) -> tuple[dict[int, np.ndarray], list[tuple[int, i
             if tok and tok[0] == "VERTEX_SE2":
                 if len(tok) < 5:
                     raise ValueError("VERTEX_SE2 needs an id and x y theta")
-                vertices[int(tok[1])] = np.array(tok[2:5], dtype=float)
+                vertices[int(tok[1])] = _finite(tok[2:5])
             elif tok and tok[0] == "EDGE_SE2":
                 if len(tok) < 12:
                     raise ValueError("EDGE_SE2 needs i j, x y theta and 6 information entries")
                 info = np.zeros((3, 3))
-                info[_UPPER] = np.array(tok[6:12], dtype=float)
+                info[_UPPER] = _finite(tok[6:12])
                 info = info + np.triu(info, 1).T
-                edges.append((int(tok[1]), int(tok[2]), np.array(tok[3:6], dtype=float), info))
+                edges.append((int(tok[1]), int(tok[2]), _finite(tok[3:6]), info))
         except (ValueError, IndexError):
-            raise FileFormatError(f"malformed {tok[0]} line", path, lineno) from None
+            raise FileFormatError(f"malformed {tok[0]} line (a missing, non-numeric or "
+                                  "non-finite field)", path, lineno) from None
     return vertices, edges

@@ -5,6 +5,7 @@ Readable by evo (``evo_ape tum gt.tum est.tum``).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -34,12 +35,17 @@ def read_tum(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """(t_s (N,), poses (N, 3)) from a TUM file; yaw = 2 atan2(qz, qw) (planar trajectories)."""
     path = Path(path)
     try:
-        rows = np.loadtxt(path, comments="#", ndmin=2)
+        with warnings.catch_warnings():  # an empty file is an empty trajectory, said below
+            warnings.simplefilter("ignore", UserWarning)
+            rows = np.loadtxt(path, comments="#", ndmin=2)
     except (OSError, ValueError) as err:
         raise FileFormatError(f"cannot read TUM trajectory ({err})", path) from None
     if rows.size == 0:
         return np.zeros(0), np.zeros((0, 3))
     if rows.shape[1] != 8:
         raise FileFormatError(f"TUM rows need 8 columns, found {rows.shape[1]}", path)
+    bad = np.flatnonzero(~np.isfinite(rows).all(axis=1))
+    if len(bad):
+        raise FileFormatError(f"non-finite value in data row {bad[0] + 1}", path)
     yaw = wrap_angle(2.0 * np.arctan2(rows[:, 6], rows[:, 7]))
     return rows[:, 0].copy(), np.column_stack([rows[:, 1], rows[:, 2], yaw])

@@ -87,3 +87,10 @@ def test_map_server_round_trip_and_orientation(tmp_path):
     assert np.array_equal(g2, grid) and res == 0.1 and np.allclose(origin, [-1.0, 2.0])
     with pytest.raises(GntSlamError):
         write_map_server(tmp_path / "bad", np.full((2, 2), 7), 0.1, (0, 0))
+
+
+def test_tum_with_a_nan_is_an_error_naming_the_row(tmp_path):
+    path = tmp_path / "t.tum"
+    path.write_text("0 0 0 0 0 0 0 1\n1 nan 0 0 0 0 0 1\n")
+    with pytest.raises(GntSlamError, match=r"t\.tum: non-finite value in data row 2"):
+        read_tum(path)
