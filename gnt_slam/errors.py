@@ -1,7 +1,7 @@
 """The one error boundary of gnt_slam.
 
 Everything the user can get wrong (a world file, a config, a log) raises a subclass of
-:class:`GntSlamError` whose message names the file and the problem. The CLI catches
+:class:`GntSlamError` whose message names the file and the problem, on one line. The CLI catches
 ``GntSlamError`` in one place, prints the message on one line and exits with status 2.
 """
 
@@ -10,8 +10,15 @@ from __future__ import annotations
 from pathlib import Path
 
 
+def one_line(text: str) -> str:
+    """Control characters (line breaks of any kind: \\n, \\r, NEL, ...) escaped, so that a
+    message naming a file with a strange name is still one line."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii")
+                   for c in text)
+
+
 class GntSlamError(Exception):
-    """Base class of every error gnt_slam raises on bad input."""
+    """Base class of every error gnt_slam raises on bad input; its message is one line."""
 
     def __init__(self, message: str, path: str | Path | None = None, line: int | None = None):
         self.path = Path(path) if path is not None else None
@@ -22,7 +29,7 @@ class GntSlamError(Exception):
             if line is not None:
                 where += f":{line}"
             where += ": "
-        super().__init__(f"{where}{message}")
+        super().__init__(one_line(f"{where}{message}"))
 
 
 class WorldError(GntSlamError):

@@ -32,3 +32,10 @@ def test_file_loaders_fail_only_with_one_line_errors_naming_the_file(name):
 @given(inputs.bad_argv())
 def test_bad_command_lines_are_one_line_and_non_zero(argv):
     run_cli(argv)
+
+
+def test_a_file_name_with_line_breaks_is_still_a_one_line_error():
+    """Found by the command-line fuzzer: a carriage return or NEL in a path split the one
+    error line in two; control characters are now escaped."""
+    assert run_cli(["slam", "--log", "@a\r\x85b.clf"]) == "GntSlamError"
+    assert run_cli(["explore", "--world", "w\n.yaml"]) == "GntSlamError"
