@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from gnt_slam.testing import fuzz_inputs as inputs
 from gnt_slam.testing.fuzz_targets import run_cli, run_target
 
-FUZZ = settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(max_examples=100, suppress_health_check=[HealthCheck.too_slow])
 STRATEGIES = {
     "world_yaml": inputs.WORLD_YAML, "raster_world": inputs.RASTER_WORLD,
     "config_yaml": inputs.CONFIG_YAML, "carmen_log": inputs.CARMEN_LOG,
