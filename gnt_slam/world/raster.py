@@ -21,7 +21,13 @@ from PIL import Image, UnidentifiedImageError
 from shapely import affinity
 
 from gnt_slam.errors import WorldError
-from gnt_slam.world.loader import COMMON_KEYS, _check_keys, _numbers, finish_world
+from gnt_slam.world.loader import (
+    COMMON_KEYS,
+    MAX_ABS_COORD_M,
+    _check_keys,
+    _numbers,
+    finish_world,
+)
 from gnt_slam.world.model import NativeRaster, World
 
 RASTER_KEYS = COMMON_KEYS | {
@@ -29,6 +35,7 @@ RASTER_KEYS = COMMON_KEYS | {
 }
 MODES = ("trinary", "scale", "raw")
 MAX_PIXELS = 25_000_000
+MIN_RESOLUTION_M = 1e-4  # a cell under 0.1 mm is a typo, and its geometry underflows
 
 
 def raster_world_from_dict(data: dict, path: Path | None, name: str | None) -> World:
@@ -49,6 +56,7 @@ def raster_world_from_dict(data: dict, path: Path | None, name: str | None) -> W
     if data.get("mode", "trinary") not in MODES:
         raise WorldError(f"mode must be one of {MODES}", path)
     values = _read_image(data["image"], path)
+    _check_extent(values.shape, resolution_m, origin, path)
     p_occ = values / 255.0 if negate else (255.0 - values) / 255.0
     free_img = p_occ < free_thresh  # occupied (p > occupied_thresh) and unknown are walls
     free_up = np.flipud(free_img)  # row 0 at the origin (bottom of the image)
@@ -93,6 +101,18 @@ def _read_image(value: Any, path: Path | None) -> np.ndarray:
             return np.asarray(img.convert("L"), dtype=float)
     except (UnidentifiedImageError, Image.DecompressionBombError, OSError, ValueError) as err:
         raise WorldError(f"cannot read image {value!r} ({err.__class__.__name__})", path) from None
+
+
+def _check_extent(shape: tuple[int, ...], resolution_m: float, origin: np.ndarray,
+                  path: Path | None) -> None:
+    """The map must lie within MAX_ABS_COORD_M of the origin, in cells of a sane size: a huge
+    resolution overflows the geometry of the free cells (found by fuzzing)."""
+    if resolution_m < MIN_RESOLUTION_M:
+        raise WorldError(f"resolution {resolution_m:g} m is below {MIN_RESOLUTION_M:g} m", path)
+    span_m = max(shape[:2]) * resolution_m + float(np.max(np.abs(origin[:2])))
+    if span_m > MAX_ABS_COORD_M:
+        raise WorldError(f"the map spans {span_m:.3g} m from (0, 0) ({shape[1]} x {shape[0]} "
+                         f"pixels of {resolution_m:g} m), beyond {MAX_ABS_COORD_M:g} m", path)
 
 
 def _positive(value: Any, field: str, path: Path | None) -> float:

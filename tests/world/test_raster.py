@@ -100,3 +100,21 @@ def test_bad_raster_values(tmp_path):
     path.write_text(yaml.safe_dump(doc))
     with pytest.raises(WorldError, match="cannot read image"):
         load_world(path)
+
+
+@pytest.mark.parametrize(("resolution", "message"), [
+    ("1.0e+300", r"spans 2e\+300 m"), ("9.5e+153", r"beyond 100000 m"),
+    ("1.0e-300", r"below 0.0001 m")])
+def test_a_resolution_that_overflows_or_underflows_the_map_is_a_world_error(
+        tmp_path, resolution, message):
+    """Found by fuzzing: a huge resolution crashed GEOS (non-noded intersection, NaN)."""
+    from PIL import Image
+
+    from gnt_slam.errors import WorldError
+    from gnt_slam.world import load_world
+
+    Image.fromarray(np.full((2, 2), 254, dtype=np.uint8)).save(tmp_path / "m.png")
+    (tmp_path / "w.yaml").write_text(f"image: m.png\nresolution: {resolution}\n"
+                                     "origin: [0.0, 0.0, 0.0]\n")
+    with pytest.raises(WorldError, match=message):
+        load_world(tmp_path / "w.yaml")
