@@ -58,7 +58,6 @@ class Navigator:
         self.bumps = 0
         self._goal_bumps = 0  # bumper contacts since the goal was set
         self._bumped_replan = False  # the next replan follows a contact, not new map
-        self._blocked = False  # the live scan blocked the last forward command
         self._anchor_xy: np.ndarray | None = None  # oscillation check: where the robot was ...
         self._anchor_s = 0.0  # ... and how long it has stayed within oscillation_distance_m
 
@@ -162,7 +161,8 @@ class Navigator:
     # --- control step ------------------------------------------------------------------------
 
     def bumped(self) -> None:
-        """The bumper fired: back away for ``backup_time_s`` before following the path again
+        """The bumper fired (or the live scan saw the contact coming, ``planning.safety``):
+        back away for ``backup_time_s`` before following the path again
         (the back-up recovery of ROS navigation), and replan on the grid that now holds the
         contact. Backing up is no progress, and after ``max_bumps_per_goal`` contacts the goal
         is given up as stuck (move_base's finite list of recovery behaviours): a goal behind
@@ -213,13 +213,9 @@ class Navigator:
             v_mps, omega_radps, blocked = admissible_command(
                 v_mps, omega_radps, scan_points_robot_xy, robot.radius_m + cfg.safety_margin_m,
                 cfg.safety_horizon_s, robot.max_omega_radps)
-            was_blocked, self._blocked = self._blocked, blocked
-            if blocked and not was_blocked:  # a contact seen coming: replan around it
-                self._goal_bumps += 1
-                self._bumped_replan = True
-                self.path_xy = None
-            if blocked:  # turn on the spot until an arc opens (no need to back away)
-                return NavCommand(0.0, omega_radps, NavStatus.MOVING, blocked=not was_blocked)
+            if blocked:  # a contact seen coming: the bumper's recovery, before the touch
+                self.bumped()
+                return NavCommand(0.0, omega_radps, NavStatus.MOVING, blocked=True)
         return NavCommand(v_mps, omega_radps, NavStatus.MOVING)
 
     def _in_narrow_passage(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:

@@ -11,7 +11,7 @@ import logging
 from functools import cached_property
 
 import numpy as np
-from scipy import sparse
+from scipy import ndimage, sparse
 from scipy.sparse.csgraph import dijkstra
 
 from gnt_slam.config import PlanningConfig
@@ -96,19 +96,23 @@ class DistanceField:
         self.limit = float(limit)  # Dijkstra stops at this cost: cells beyond it read inf
         self.start_xy = np.asarray(start_xy, dtype=float).reshape(2)
         self.cost = np.full(grid.shape, np.inf)  # what Dijkstra minimised (wall penalty)
-        self.start_rc = _escape_cell(grid, config, self.start_xy)
+        sources_rc = escape_cells(grid, config, self.start_xy)
+        self.start_rc = sources_rc[0] if len(sources_rc) else None
         self._graph = graph
         self._pred = np.zeros(0, dtype=np.int32)
-        self._escape_m = 0.0
+        self._escape_m = np.zeros(0)  # per graph node: start -> the source it grew from [m]
         if self.start_rc is None:
             log.debug("no traversable cell within %.2f m of %s", config.escape_radius_m,
                       self.start_xy)
             return
         self._graph = graph = GridGraph(grid, config) if graph is None else graph
-        cost, pred = dijkstra(graph.csr, directed=True, indices=graph.node(self.start_rc),
-                              return_predecessors=True, limit=self.limit)
+        nodes = np.array([graph.node(rc) for rc in sources_rc])
+        cost, pred, source = dijkstra(graph.csr, directed=True, indices=nodes, min_only=True,
+                                      return_predecessors=True, limit=self.limit)
         self._pred = pred.astype(np.int32)
-        self._escape_m = float(np.hypot(*(grid.cell_to_world(self.start_rc)[0] - start_xy)))
+        escape_m = np.zeros(graph.csr.shape[0])
+        escape_m[nodes] = np.hypot(*(grid.cell_to_world(sources_rc) - start_xy).T)
+        self._escape_m = np.where(source >= 0, escape_m[np.maximum(source, 0)], 0.0)
         self.cost[graph.cells_rc[:, 0], graph.cells_rc[:, 1]] = cost
 
     @cached_property
@@ -174,19 +178,37 @@ class DistanceField:
         return np.vstack([self.start_xy, self.grid.cell_to_world(cells)])
 
 
-def _escape_cell(grid: OccupancyGrid, config: PlanningConfig, start_xy: np.ndarray):
-    """The start's cell if traversable, else the nearest traversable cell within the escape
-    radius (the robot may sit slightly inside the inflation)."""
+def escape_cells(grid: OccupancyGrid, config: PlanningConfig, start_xy: np.ndarray
+                 ) -> np.ndarray:
+    """(K, 2) cells the search starts from, nearest first: the start's cell if traversable;
+    else every traversable cell within the escape radius that free (not occupied) cells join to
+    the start. A robot inside the inflation (range noise, a tight doorway, chair legs) stands
+    where the grid says it cannot, and the way out is any free stretch around it -- the nearest
+    traversable cell alone can be a pocket walled off from the building."""
     cell = grid.world_to_cell(start_xy)[0]
+    none = np.zeros((0, 2), dtype=int)
     if not grid.in_bounds(cell)[0]:
-        return None
+        return none
     if grid.traversable[cell[0], cell[1]]:
-        return cell
-    near = grid.nearest_traversable_rc[:, cell[0], cell[1]]
-    if near[0] < 0:
-        return None
-    gap_m = np.hypot(*(grid.cell_to_world(near)[0] - start_xy))
-    return near if gap_m <= config.escape_radius_m + grid.resolution_m else None
+        return cell[None]
+    n = int(np.ceil(config.escape_radius_m / grid.resolution_m)) + 1
+    H, W = grid.shape
+    r0, r1 = max(cell[0] - n, 0), min(cell[0] + n + 1, H)
+    c0, c1 = max(cell[1] - n, 0), min(cell[1] + n + 1, W)
+    rr, cc = np.mgrid[r0:r1, c0:c1]
+    cells = np.column_stack([rr.ravel(), cc.ravel()])
+    gap_m = np.hypot(*(grid.cell_to_world(cells) - start_xy).T).reshape(rr.shape)
+    around = ~grid.occupied[r0:r1, c0:c1] & (gap_m <= config.escape_radius_m + grid.resolution_m)
+    labels, _ = ndimage.label(around, structure=np.ones((3, 3), bool))
+    mine = labels[cell[0] - r0, cell[1] - c0]
+    if mine == 0:  # the start cell itself reads occupied: the nearest traversable cell
+        near = grid.nearest_traversable_rc[:, cell[0], cell[1]]
+        ok = near[0] >= 0 and np.hypot(*(grid.cell_to_world(near)[0] - start_xy)) <= (
+            config.escape_radius_m + grid.resolution_m)
+        return near[None] if ok else none
+    pick = (labels == mine) & grid.traversable[r0:r1, c0:c1]
+    order = np.argsort(gap_m[pick], kind="stable")
+    return np.column_stack([rr[pick], cc[pick]])[order]
 
 
 def _corner_indices(cells_xy: np.ndarray, resolution_m: float) -> np.ndarray:

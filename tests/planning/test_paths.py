@@ -134,3 +134,35 @@ def test_walked_length_equals_pointer_jumping_field(scene, planning_config):
     full = [field.length_m[r, c] for r, c in cells]
     assert np.allclose(walked, full, equal_nan=True)
     assert np.isfinite(full).sum() >= 15
+
+
+def test_a_robot_inside_the_inflation_searches_from_every_free_way_out():
+    """In a slot of a wall the robot stands on non-traversable cells. The search starts from
+    every traversable cell that free space joins to the robot (nearest first), and the path to
+    the open floor starts at the robot and is as long as the field says."""
+    from gnt_slam.config import PlanningConfig
+    from gnt_slam.planning.occupancy import FREE, OCCUPIED, OccupancyGrid
+    from gnt_slam.planning.paths import DistanceField, escape_cells
+
+    res = 0.1
+    state = np.full((60, 60), FREE, dtype=np.int8)
+    state[0, :] = state[-1, :] = state[:, 0] = state[:, -1] = OCCUPIED
+    state[28:33, 20] = OCCUPIED  # a wall with a slot the robot stands in ...
+    state[20:27, 20] = OCCUPIED
+    state[34:41, 20] = OCCUPIED
+    state[27:34, 17] = OCCUPIED  # ... and a closed pocket on its left
+    state[27, 17:21] = OCCUPIED
+    state[33, 17:21] = OCCUPIED
+    grid = OccupancyGrid(state, np.zeros(2), res, inflation_m=0.3, lethal_m=0.25)
+    config = PlanningConfig()
+    start_xy = grid.cell_to_world(np.array([[30, 21]]))[0]  # hugging the slot's wall
+    assert not grid.traversable[30, 21]
+    sources = escape_cells(grid, config, start_xy)
+    assert len(sources) > 1 and grid.traversable[sources[:, 0], sources[:, 1]].all()
+    field = DistanceField(grid, config, start_xy)
+    far_rc = np.array([30, 45])  # open floor on the right
+    assert np.isfinite(field.cost[far_rc[0], far_rc[1]])
+    path = field.path_to_cell(far_rc)
+    assert np.allclose(path[0], start_xy) and len(path) > 2
+    length = field.length_to_cell(far_rc)
+    assert length == pytest.approx(float(field.length_m[far_rc[0], far_rc[1]]), rel=1e-6)
