@@ -65,6 +65,9 @@ def explore(
     viewer: Annotated[
         bool, typer.Option("--viewer", help="Stream the run to a spawned rerun viewer.")
     ] = False,
+    faults: Annotated[
+        str | None, typer.Option(help="Fault preset: none, realistic or harsh [config].")
+    ] = None,
 ) -> None:
     """Explore a world with a strategy and a mapper; write a run folder."""
     pin_to_one_core()  # repeatable: before GTSAM and open3d load (gnt_slam/determinism.py)
@@ -74,6 +77,7 @@ def explore(
         world=world, strategy=strategy, mapping=mapping, seed=seed, config_path=config,
         out_dir=out, max_steps=max_steps, gif=gif, progress=True,
         return_home=return_home or None, max_path_m=max_path_m, rrd_path=rrd, viewer=viewer,
+        faults=faults,
     )
     typer.echo(
         f"{metrics['terminated']}: coverage {metrics['coverage']:.3f}, "
@@ -100,6 +104,9 @@ def benchmark(
     connect_timeout: Annotated[
         float | None, typer.Option(help="Seconds to reach the scheduler and a worker [10].")
     ] = None,
+    faults: Annotated[
+        str | None, typer.Option(help="Fault preset of every run: none, realistic, harsh.")
+    ] = None,
 ) -> None:
     """Run every world x strategy x mapping x seed combination; write CSV, summary, figures."""
     from gnt_slam.eval.benchmark import run_benchmark
@@ -108,7 +115,7 @@ def benchmark(
         worlds=worlds, strategies=strategies, mappings=mappings, seeds=seeds,
         ablations=ablations, config_path=config, out_dir=out, workers=workers,
         max_steps=max_steps, progress=True, scheduler=scheduler,
-        connect_timeout_s=connect_timeout,
+        connect_timeout_s=connect_timeout, faults=faults,
     )
     typer.echo(f"summary: {summary_path}")
 

@@ -26,6 +26,11 @@ class LaserScan:
     stamp_s: float = 0.0
     laser_offset_x_m: float = 0.0  # the laser sits this far ahead of the robot origin
 
+    def has_readings(self) -> bool:
+        """False for a lost scan (every beam NaN: the driver delivered nothing). An open hall
+        whose beams all report max range still has readings: free space up to max range."""
+        return bool(np.any(~np.isnan(self.ranges_m)))
+
     def valid_mask(self) -> np.ndarray:
         """Beams with a real return: finite, positive and short of max range."""
         r = self.ranges_m

@@ -10,6 +10,9 @@ The runs go to a local process pool (``--workers``, one core each), or with
 ``--scheduler tcp://HOST:PORT`` to a dask.distributed cluster (:mod:`gnt_slam.eval.dask_runner`);
 both give the same run folders and results, bit for bit apart from wall-clock fields.
 
+``--faults P`` gives every run the fault preset P (``sim.faults``, config.FAULT_PRESETS); give a
+benchmark with faults its own ``--out``, since the run folders do not name the preset.
+
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
 round covariance the paper argues against, in place of Gamma); ``no-utility`` and
@@ -162,9 +165,11 @@ def plan_runs(worlds: str, strategies: str, mappings: str, seeds: str,
             for seed in parse_seeds(seeds)]
 
 
-def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None) -> GntSlamConfig:
-    """The resolved config of one run, with its ablation applied."""
-    config = resolve_config(config_path, spec.strategy, spec.mapping, spec.seed, max_steps)
+def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
+               faults: str | None = None) -> GntSlamConfig:
+    """The resolved config of one run, with its fault preset and ablation applied."""
+    config = resolve_config(config_path, spec.strategy, spec.mapping, spec.seed, max_steps,
+                            faults=faults)
     if spec.ablation == "no-map-primitives":
         config.gnt.map_aware_primitives = False
     elif spec.ablation == "round-covariance":
@@ -289,7 +294,8 @@ def benchmark(worlds: str, strategies: str = "gnt,frontier", mappings: str = "sl
               out_dir: Path = Path("runs/benchmark"), workers: int | None = None,
               max_steps: int | None = None, progress: bool = False,
               scheduler: str | None = None,
-              connect_timeout_s: float | None = None) -> BenchmarkResult:
+              connect_timeout_s: float | None = None,
+              faults: str | None = None) -> BenchmarkResult:
     """Run (or resume) the benchmark and write every output; returns the run outcomes.
     With ``scheduler`` (``tcp://HOST:PORT``) the runs are Dask tasks on that cluster."""
     if scheduler is not None and workers is not None:
@@ -299,7 +305,7 @@ def benchmark(worlds: str, strategies: str = "gnt,frontier", mappings: str = "sl
     if workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {workers}")
     specs = plan_runs(worlds, strategies, mappings, seeds, ablations)
-    jobs = [(spec, run_config(spec, config_path, max_steps)) for spec in specs]
+    jobs = [(spec, run_config(spec, config_path, max_steps, faults)) for spec in specs]
     out_dir.mkdir(parents=True, exist_ok=True)
     result = BenchmarkResult(execute_runs(jobs, out_dir, workers, progress, scheduler,
                                           connect_timeout_s))
@@ -318,8 +324,9 @@ def benchmark(worlds: str, strategies: str = "gnt,frontier", mappings: str = "sl
 def run_benchmark(worlds: str, strategies: str, mappings: str, seeds: str, ablations: str,
                   config_path: Path | None, out_dir: Path, workers: int | None,
                   max_steps: int | None, progress: bool, scheduler: str | None = None,
-                  connect_timeout_s: float | None = None) -> Path:
+                  connect_timeout_s: float | None = None, faults: str | None = None) -> Path:
     """The CLI's entry point: :func:`benchmark`, returning the path of summary.md."""
     result = benchmark(worlds, strategies, mappings, seeds, ablations, config_path,
-                       Path(out_dir), workers, max_steps, progress, scheduler, connect_timeout_s)
+                       Path(out_dir), workers, max_steps, progress, scheduler, connect_timeout_s,
+                       faults)
     return result.summary_path

@@ -19,11 +19,13 @@ import numpy as np
 from gnt_slam.config import GntSlamConfig
 from gnt_slam.eval.coverage import CoverageTracker
 from gnt_slam.explore.base import Decision, DecisionContext, Strategy
+from gnt_slam.explore.fault_injection import FalseClosureInjector
 from gnt_slam.explore.frontier_strategy import FrontierStrategy
 from gnt_slam.explore.gnt_strategy import GntStrategy
 from gnt_slam.explore.recorder import MissionRecorder, Snapshot, StepRecord
 from gnt_slam.gaps.tracker import GapTracker
 from gnt_slam.gaps.visibility import GapDetector
+from gnt_slam.geometry import between, transform_points
 from gnt_slam.planning.navigator import Navigator, NavStatus
 from gnt_slam.planning.occupancy import GridBuilder
 from gnt_slam.sim import Simulator
@@ -85,6 +87,10 @@ class Mission:
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
         self._obs = self.sim.reset()
+        self.false_closures = FalseClosureInjector(config.sim.faults.events,
+                                                   self.sim.fault_rng["closures"])
+        self.loop_closure_steps: list[int] = []  # steps at which the mapper accepted a closure
+        self._last_scan = (self._obs.scan, self._obs.T_odom_robot)  # the latest with readings
         self._last_command = (0.0, 0.0)
         self.odometry_path_m = 0.0  # distance the robot's own odometry says it drove
         self.exploration_path_m: float | None = None  # true path when exploration ended
@@ -151,7 +157,12 @@ class Mission:
             self.coverage.update(obs.T_world_robot)
         with self._timed("slam"):
             ground_truth = self.config.explore.mapping == "ground-truth"
-            self.mapper.update(obs.scan, obs.T_world_robot if ground_truth else obs.T_odom_robot)
+            closures_before = self.mapper.stats.loop_closures_accepted
+            added = self.mapper.update(obs.scan,
+                                       obs.T_world_robot if ground_truth else obs.T_odom_robot)
+            self.false_closures.after_update(self.mapper, added)
+            if self.mapper.stats.loop_closures_accepted > closures_before:
+                self.loop_closure_steps.append(self.state.step)
             T_map_robot = self.mapper.T_map_robot
         with self._timed("planning"):
             if obs.collided:  # the bumper: a reading of the robot's own, not the true world
@@ -198,11 +209,22 @@ class Mission:
                 return 0.0, 0.0
             self.nav.set_goal(decision.goal_xy)
             cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s,
-                                self._obs.scan.points_robot_xy())
+                                self._live_scan_points_robot_xy())
             if cmd.blocked:  # the laser's bumper: the way ahead is narrower than the grid
                 self.grid_builder.add_contact(T_map_robot, forward=True)
             self._nav_status = cmd.status
             return cmd.v_mps, cmd.omega_radps
+
+    def _live_scan_points_robot_xy(self) -> np.ndarray:
+        """The live scan's points for the safety check; after a lost scan, the last scan with
+        readings moved into the current robot frame by odometry (a stale but placed view)."""
+        obs = self._obs
+        if obs.scan.has_readings():
+            self._last_scan = (obs.scan, obs.T_odom_robot)
+            return obs.scan.points_robot_xy()
+        scan, T_odom_then = self._last_scan
+        T_now_then = between(obs.T_odom_robot, T_odom_then)
+        return transform_points(T_now_then, scan.points_robot_xy())
 
     def _record(self, k: int, obs, T_map_robot: np.ndarray, decision: Decision) -> None:
         rec = self.recorder

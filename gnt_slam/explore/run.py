@@ -11,8 +11,15 @@ import numpy as np
 from pydantic import ValidationError
 from tqdm import tqdm
 
-from gnt_slam.config import GntSlamConfig, dump_config, format_validation, load_config
+from gnt_slam.config import (
+    GntSlamConfig,
+    dump_config,
+    fault_preset,
+    format_validation,
+    load_config,
+)
 from gnt_slam.errors import ConfigError
+from gnt_slam.eval.faults import fault_metrics
 from gnt_slam.eval.trajectory import ate_rmse
 from gnt_slam.explore.mission import Mission
 from gnt_slam.explore.recorder import MissionRecorder
@@ -33,10 +40,11 @@ STORY_EVERY_STEPS = 25  # snapshot spacing otherwise (for the four moments of fi
 def resolve_config(
     config_path: Path | None, strategy: str | None = None, mapping: str | None = None,
     seed: int | None = None, max_steps: int | None = None, return_home: bool | None = None,
-    max_path_m: float | None = None,
+    max_path_m: float | None = None, faults: str | None = None,
 ) -> GntSlamConfig:
     """The config file (or defaults) with the command-line choices that were given applied
-    and validated; a saved ``config.yaml`` re-run with ``--config`` reproduces its run."""
+    and validated; a saved ``config.yaml`` re-run with ``--config`` reproduces its run.
+    ``faults`` names a preset (config.FAULT_PRESETS) that replaces the ``sim.faults`` section."""
     config = load_config(config_path)
     overrides = [
         (config, "seed", seed), (config.explore, "strategy", strategy),
@@ -44,6 +52,8 @@ def resolve_config(
         (config.explore, "return_home", return_home), (config.explore, "max_path_m", max_path_m),
     ]
     try:
+        if faults is not None:
+            config.sim.faults = fault_preset(faults)
         for section, field, value in overrides:
             if value is not None:
                 setattr(section, field, value)
@@ -119,6 +129,7 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "step_time_ms": timing["step"],
         "real_time_factor": round(mission.sim_time_s / wall_time_s, 2) if wall_time_s > 0 else None,
         "peak_rss_mib": round(peak_rss_mib(), 1),
+        **fault_metrics(mission),
     }
 
 
@@ -166,12 +177,13 @@ def run_explore(
     max_path_m: float | None = None,
     rrd_path: Path | None = None,
     viewer: bool = False,
+    faults: str | None = None,
 ) -> dict:
     """Explore ``world`` and write the run folder ``out_dir``; returns metrics.json's content.
     ``rrd_path`` / ``viewer``: also record the run with rerun (gnt_slam/viz/rerun_log.py)."""
     if config is None:
         config = resolve_config(config_path, strategy, mapping, seed, max_steps, return_home,
-                                max_path_m)
+                                max_path_m, faults)
     world_obj = load_world(world)
     recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else STORY_EVERY_STEPS)
     mission = Mission(world_obj, config, recorder)

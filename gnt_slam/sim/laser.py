@@ -3,15 +3,18 @@
 Measurement model: z_i = r_i + n_i, n_i ~ N(0, sigma^2) for beams that hit a wall within
 range; beams with no wall within max range return exactly ``max_range_m`` ("no return", as real
 drivers report it); noisy ranges are clipped to [0, max_range_m]; each beam is dropped (NaN)
-independently with probability ``dropout_prob``.
+independently with probability ``dropout_prob``. With ``faults`` (FaultsConfig.laser) each beam
+then draws its component of the beam model mixture (:mod:`gnt_slam.sim.laser_faults`) from
+``fault_rng``, so the Gaussian noise of the clean scan is the same draw with or without them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from gnt_slam.config import LaserConfig
+from gnt_slam.config import LaserConfig, LaserFaultsConfig
 from gnt_slam.scan import LaserScan
+from gnt_slam.sim.laser_faults import apply_beam_faults
 from gnt_slam.sim.raycast import Raycaster, make_raycaster
 from gnt_slam.world.model import World
 
@@ -28,13 +31,19 @@ class Laser:
 
     def __init__(
         self, world: World, config: LaserConfig, rng: np.random.Generator,
-        raycaster: Raycaster | None = None,
+        raycaster: Raycaster | None = None, faults: LaserFaultsConfig | None = None,
+        fault_rng: np.random.Generator | None = None,
     ):
         self.world = world
         self.raycaster = raycaster if raycaster is not None else make_raycaster(world)
         self.config = config
         self.rng = rng
         self.angles_rad = beam_angles(config)
+        f = faults
+        active = f is not None and bool(f.no_return_prob or f.short_prob or f.random_prob
+                                        or f.dropout_prob)
+        self.faults = f if active else None
+        self.fault_rng = fault_rng if fault_rng is not None else np.random.default_rng(0)
 
     def true_ranges(self, T_world_robot: np.ndarray, angles_rad: np.ndarray | None = None):
         """Noise-free ranges (capped at max range) along robot-frame bearings."""
@@ -51,4 +60,7 @@ class Laser:
         ranges_m = np.where(hit, np.clip(true_m + noise, 0.0, cfg.max_range_m), cfg.max_range_m)
         if cfg.dropout_prob > 0.0:
             ranges_m[self.rng.random(ranges_m.shape) < cfg.dropout_prob] = np.nan
+        if self.faults is not None:
+            ranges_m = apply_beam_faults(ranges_m, true_m, cfg.max_range_m, self.faults,
+                                         self.fault_rng)
         return LaserScan(ranges_m, self.angles_rad.copy(), cfg.max_range_m, stamp_s)

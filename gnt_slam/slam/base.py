@@ -52,6 +52,8 @@ class MapperStats:
     icp_fallbacks: int = 0
     loop_closures_accepted: int = 0
     loop_closures_rejected: int = 0
+    loop_closures_injected: int = 0  # false closures added by fault injection (not accepted)
+    scans_skipped: int = 0  # lost scans (no readings): odometry alone carried the estimate
     map_rebuilds: int = 0
     timing_ms: dict[str, list[float]] = field(default_factory=dict)
 

@@ -45,8 +45,12 @@ class KeyframeMapperBase:
     # --- the Mapper protocol ------------------------------------------------------------
     def update(self, scan: LaserScan, T_odom_robot: np.ndarray) -> bool:
         """Predict from odometry; only when travelled distance/rotation since the last keyframe
-        exceeds the thresholds does the (expensive) keyframe step run."""
+        exceeds the thresholds does the (expensive) keyframe step run. A lost scan (no
+        readings) is skipped: the estimate moves on odometry alone until the next scan."""
         self._T_odom_now = np.asarray(T_odom_robot, dtype=float).copy()
+        if not scan.has_readings():
+            self.stats.scans_skipped += 1
+            return False
         if self.keyframes and not self._is_keyframe_due(self._T_odom_now):
             return False
         points_robot_xy = voxel_downsample(scan.points_robot_xy(),

@@ -147,6 +147,19 @@ class PoseGraph:
         log.info("batch: %d factors, %d loop factors dropped", len(keep), dropped)
         return dropped
 
+    def loop_weight(self, i: int, j: int) -> float | None:
+        """Robust (M-estimator) weight in [0, 1] of the loop factor X(i) -> X(j) at the current
+        estimate, w(r) of the whitened residual r (Cauchy: 1 / (1 + r^2 / k^2)); None when the
+        graph holds no such loop factor (never added, or dropped by batch_reoptimise)."""
+        for factor, twin in self._records:
+            keys = factor.keys()
+            if twin is None or (gtsam.Symbol(keys[0]).index(), gtsam.Symbol(keys[1]).index()) \
+                    != (i, j):
+                continue
+            r = float(np.sqrt(2.0 * twin.error(self._estimate)))  # r^2 = 2 * error
+            return float(factor.noiseModel().robust().weight(r))
+        return None
+
     def update(self, extra_iterations: int = 0) -> None:
         """One iSAM2 update with the pending factors/values (plus optional extra passes, used
         after a loop closure so the large correction converges)."""

@@ -148,25 +148,43 @@ class SlamMapper(KeyframeMapperBase):
                 self._add_closures(closures)
             self._refresh_estimates()
 
-    def _add_closures(self, closures: list[Closure]) -> None:
+    def _add_closures(self, closures: list[Closure], injected: bool = False) -> None:
         """Robust loop factors; a batch GNC re-optimisation if one of them moves the graph by
         more than ``batch_correction_m`` at the current estimate, else iSAM2 passes."""
         worst_m = 0.0
         for c in closures:
             worst_m = max(worst_m, float(np.hypot(*self.graph.residual(c.i, c.j, c.T_i_j)[:2])))
-            self.add_loop_constraint(c.i, c.j, c.T_i_j, self._edge_information(c.covariance))
+            self.add_loop_constraint(c.i, c.j, c.T_i_j, self._edge_information(c.covariance),
+                                     injected=injected)
         if worst_m > self.config.back_end.batch_correction_m:
             self.graph.batch_reoptimise(self.config.back_end.outlier_probability)
         else:
             self.graph.update(extra_iterations=2)
 
     def add_loop_constraint(self, i: int, j: int, T_i_j: np.ndarray,
-                            information: np.ndarray) -> None:
+                            information: np.ndarray, injected: bool = False) -> None:
         """Add a loop factor X(i) -> X(j) with the robust noise model (also the injection point
-        of deliberately false closures in the tests); counted as accepted."""
+        of deliberately false closures in the tests); counted as accepted, or as injected."""
         self.graph.add_between(i, j, T_i_j, information, robust=self._robust)
         self._add_edge(i, j, T_i_j, information, EdgeKind.LOOP)
-        self.stats.loop_closures_accepted += 1
+        if injected:
+            self.stats.loop_closures_injected += 1
+        else:
+            self.stats.loop_closures_accepted += 1
+
+    def inject_closure(self, i: int, j: int, T_i_j: np.ndarray, covariance: np.ndarray) -> None:
+        """A closure from outside the loop closer (fault injection: a confidently wrong front
+        end), handled exactly like a verified one (robust factor, batch GNC after a large
+        correction, map rebuilt); counted in ``loop_closures_injected``."""
+        with self._timed("isam2"):
+            self._add_closures([Closure(i, j, np.asarray(T_i_j, float), covariance, 1.0)],
+                               injected=True)
+        self._refresh_estimates()
+        self._rebuild_map()
+
+    def loop_weight(self, i: int, j: int) -> float | None:
+        """The back end's robust weight of loop X(i) -> X(j) now (None: dropped as an outlier)."""
+        return self.graph.loop_weight(i, j)
 
     def optimise_and_rebuild(self) -> None:
         """Batch GNC over the graph with the pending factors (a deliberately added closure is
