@@ -41,7 +41,7 @@ class Laser:
         self.angles_rad = beam_angles(config)
         f = faults
         active = f is not None and bool(f.no_return_prob or f.short_prob or f.random_prob
-                                        or f.dropout_prob)
+                                        or f.dropout_prob or f.no_return_as_inf)
         self.faults = f if active else None
         self.fault_rng = fault_rng if fault_rng is not None else np.random.default_rng(0)
 

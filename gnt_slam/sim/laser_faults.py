@@ -11,7 +11,9 @@ return from black or glassy surfaces and grazing incidence), p_rand uniform on [
 
 Where the beam sees no wall within range there is nothing to miss (z_max is only for hits),
 but a short or random reading can still appear. A no-return is reported as max range (SICK and
-Hokuyo ROS drivers) or as +inf (REP 117); a dropped beam is NaN, a lost scan is all NaN.
+Hokuyo ROS drivers) or, with ``no_return_as_inf``, as +inf (REP 117; then every max-range
+reading is +inf, since the driver cannot tell the two apart); a dropped beam is NaN, a lost
+scan is all NaN.
 """
 
 from __future__ import annotations
@@ -45,7 +47,10 @@ def apply_beam_faults(ranges_m: np.ndarray, true_m: np.ndarray, max_range_m: flo
         out[short] = sample_short_range(true_m[short], config.short_rate_per_m, rng)
     if rand.any():
         out[rand] = rng.uniform(0.0, max_range_m, size=int(rand.sum()))
-    out[no_return] = np.inf if config.no_return_as_inf else max_range_m
+    out[no_return] = max_range_m
+    if config.no_return_as_inf:  # the driver cannot tell "nothing in range" from "no echo"
+        with np.errstate(invalid="ignore"):
+            out[out >= max_range_m] = np.inf
     if config.dropout_prob > 0.0:
         out[rng.random(n) < config.dropout_prob] = np.nan
     return out
