@@ -227,14 +227,14 @@ class OdometryConfig(_Section):
     a4 (|rot1| + |rot2|), times a scale s estimated from the data (slam/odometry_noise.py).
 
     The robot does not know its true noise (issue 14): these defaults are NOT the simulator's
-    (``sim.odometry``: 0.05, 0.02, 0.05, 0.01) but a conservative guess, 2x to 5x larger and of
-    a different shape, that the estimated scale s then shrinks to what the scan matches show
+    (``sim.odometry``: 0.05, 0.02, 0.05, 0.01) but a conservative guess, 1.6x to 3x larger and
+    of a different shape, that the estimated scale s then shrinks to what the scan matches show
     (clipped to ``scale_bounds``); until ``scale_min_samples`` increments it stays at s = 1."""
 
-    alpha1: float = Field(0.1, ge=0.0)  # rotation noise from rotation [rad/rad]
-    alpha2: float = Field(0.05, ge=0.0)  # rotation noise from translation [rad/m]
-    alpha3: float = Field(0.1, ge=0.0)  # translation noise from translation [m/m]
-    alpha4: float = Field(0.05, ge=0.0)  # translation noise from rotation [m/rad]
+    alpha1: float = Field(0.08, ge=0.0)  # rotation noise from rotation [rad/rad]
+    alpha2: float = Field(0.04, ge=0.0)  # rotation noise from translation [rad/m]
+    alpha3: float = Field(0.08, ge=0.0)  # translation noise from translation [m/m]
+    alpha4: float = Field(0.03, ge=0.0)  # translation noise from rotation [m/rad]
     sigma_floor_xy_m: float = Field(0.005, gt=0.0)  # [m]
     sigma_floor_theta_rad: float = Field(0.002, gt=0.0)  # [rad]
     # s from the accepted ICP increments: s^2 = median(d^T Sigma^-1 d) / chi2.ppf(0.5, 3)
