@@ -188,7 +188,7 @@ class Navigator:
             return self._reached()
         if self._oscillating(T_map_robot, dt_s):
             return self._give_up(NavStatus.STUCK)
-        if self._backup_s > 0.0:
+        if self._backup_s > 1e-9:  # (5 x 0.2 s leaves 1e-17 s of float residue)
             self._backup_s -= dt_s
             self._since_progress_s += dt_s
             return NavCommand(-self.config.backup_speed_mps, 0.0, NavStatus.MOVING)

@@ -122,3 +122,41 @@ def test_navigator_replans_on_goal_shift_and_new_grid(scene, planning_config, ro
     assert nav.replans == 2 and np.allclose(nav.path_xy[-1], [3.05, 6.05], atol=0.1)
     nav.step(T, _walled_room_grid(scene, planning_config), DT_S)  # a new grid snapshot
     assert nav.replans == 3
+
+
+def test_navigator_gives_a_goal_up_after_max_bumps_backing_up_is_no_progress(
+        scene, planning_config, robot_config):
+    """The bumper's recovery (back up, replan) is tried max_bumps_per_goal times, then the
+    goal is stuck: replans after a contact do not reset the progress measure."""
+    grid = _walled_room_grid(scene, planning_config)
+    nav = Navigator(planning_config, robot_config)
+    goal_xy = np.array([8.0, 2.0])
+    nav.set_goal(goal_xy)
+    T = np.array([2.0, 2.0, 0.0])
+    statuses = []
+    for _ in range(planning_config.max_bumps_per_goal):
+        statuses.append(nav.step(T, grid, DT_S).status)
+        nav.bumped()  # blocked going forward
+        backing = [nav.step(T, grid, DT_S) for _ in range(
+            int(round(planning_config.backup_time_s / DT_S)))]
+        assert all(c.v_mps < 0.0 for c in backing)
+    assert NavStatus.STUCK not in statuses
+    assert nav.step(T, grid, DT_S).status == NavStatus.STUCK
+    assert nav.is_blacklisted(goal_xy)
+
+
+def test_navigator_oscillation_check_gives_up_a_goal_it_circles_in_one_place(
+        scene, planning_config, robot_config):
+    """Progress along the path can be gamed by replans; staying within
+    oscillation_distance_m of one place for oscillation_timeout_s cannot."""
+    config = planning_config.model_copy(update={"stuck_time_s": 1e6})
+    grid = _walled_room_grid(scene, config)
+    nav = Navigator(config, robot_config)
+    nav.set_goal(np.array([8.0, 2.0]))
+    n = int(np.ceil(config.oscillation_timeout_s / DT_S))
+    statuses = []
+    for k in range(n + 2):  # wobble 0.2 m back and forth: never 0.5 m from where it began
+        T = np.array([2.0 + 0.2 * (k % 2), 2.0, 0.0])
+        statuses.append(nav.step(T, grid, DT_S).status)
+    assert statuses[:n - 1] == [NavStatus.MOVING] * (n - 1)
+    assert NavStatus.STUCK in statuses[n - 1:]
