@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gnt_slam.gaps.types import Side, TrackedGap
+from gnt_slam.planning.grid_changes import CellChanges
 
 N_RAYS = 24
 SPAN_RAD = math.pi / 2
@@ -53,9 +54,16 @@ def hidden_region(
     """The region a gap seen from ``robot_xy`` hides (module docstring). With ``unseen_mask``
     (the grid's unknown cells the robot can reach, OccupancyGrid.unseen_reachable) only those
     count as unseen area."""
+    return _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad, n_rays, unseen_mask)[0]
+
+
+def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=N_RAYS,
+           unseen_mask=None) -> tuple[HiddenRegion, np.ndarray]:
+    """:func:`hidden_region` and its footprint: the cells [row, col] it read, each ray up to
+    and including its first wall sample (what lies beyond cannot change the answer)."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
-        return NOTHING_HIDDEN
+        return NOTHING_HIDDEN, np.zeros((0, 2), dtype=np.int64)
     turn = 1.0 if side == Side.L else -1.0
     angles = math.atan2(sight[1], sight[0]) + turn * span_rad * np.linspace(0.0, 1.0, n_rays)
     step_m = 0.5 * grid.resolution_m
@@ -73,13 +81,15 @@ def hidden_region(
     reachable = reachable.reshape(points.shape[:2])
     known = state != -1
     wall = state == 100
-    region = np.cumsum(wall, axis=1) == 0  # each ray up to its first wall sample
+    walls_before = np.cumsum(wall, axis=1)
+    region = walls_before == 0  # each ray up to its first wall sample
+    footprint = cells[(walls_before - wall == 0).ravel()]  # ... and that sample
     if not region.any():
-        return NOTHING_HIDDEN
+        return NOTHING_HIDDEN, footprint
     d_theta = span_rad / max(n_rays - 1, 1)
     area_m2 = radii[None, :] * d_theta * step_m * np.ones_like(state, dtype=float)
     unseen_m2 = float(area_m2[region & ~known & reachable].sum())
-    return HiddenRegion(float(known[region].mean()), unseen_m2)
+    return HiddenRegion(float(known[region].mean()), unseen_m2), footprint
 
 
 class HiddenRegionJudge:
@@ -88,14 +98,17 @@ class HiddenRegionJudge:
     Between full rebuilds (loop closures) the grid changes only within sensor reach of the
     robot's new keyframes, so a cached answer for a gap farther than two sensor ranges from the
     robot stays valid: the per-step cost follows the gaps near the robot, not every leaf of
-    the tree."""
+    the tree. Nearer, an answer stays valid while none of the cells its sweep read (its
+    footprint) changed in a later grid (``planning.grid_changes``): the same answer a
+    recomputation would give, at the cost of a look-up."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float):
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion]] = {}
+        self._cache: dict[tuple, tuple[int, HiddenRegion, np.ndarray]] = {}
         self._robot_xy = np.zeros(2)
+        self._changes = CellChanges()
 
     def start_step(self, grid, robot_xy: np.ndarray) -> None:
         """Call once a step with the current grid and robot position."""
@@ -104,6 +117,9 @@ class HiddenRegionJudge:
             self._epoch, self._cache = epoch, {}
         self._robot_xy = np.asarray(robot_xy, dtype=float)[:2]
         self._unseen = grid.unseen_reachable(grid.open_label_at(self._robot_xy))
+        # the layers a sweep reads, and what it reads outside the grid: unknown, reachable
+        self._changes.observe(grid.version, grid.origin_xy, grid.resolution_m,
+                              (grid.state, self._unseen), (-1, True))
 
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
@@ -112,14 +128,21 @@ class HiddenRegionJudge:
         key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
         hit = self._cache.get(key)
         if hit is not None:
-            version, region = hit
+            version, region, footprint = hit
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
-            if version == grid.version or far:
+            if version == grid.version or far or not self._changed(grid, version, footprint):
                 return region
-        region = hidden_region(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
+        region, cells = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
                                unseen_mask=self._unseen)
-        self._cache[key] = (grid.version, region)
+        self._cache[key] = (grid.version, region, self._changes.global_cells(cells))
         return region
+
+    def _changed(self, grid, version: int, footprint: np.ndarray) -> bool:
+        """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid
+        is not the one ``start_step`` saw)."""
+        if self._changes.version != grid.version:
+            return True
+        return self._changes.changed_since(version, footprint)
 
     def seen_fraction(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> float:
         """The tree's primitive test: the map has seen the region, or it hides less unseen

@@ -1,0 +1,95 @@
+"""Which cells of the planning grid changed since an earlier grid version.
+
+A value computed from a few cells of the grid (what a gap hides: a sweep of rays from its
+tangent point) stays valid while those cells keep their values. :class:`CellChanges` keeps,
+for every cell, the version of the last grid that changed it, in any of the layers it is shown
+(the cell states, the reachable-unknown mask). A cached value then needs only its footprint
+(the cells it read) checked against that array, ``O(footprint)``, instead of being recomputed
+whenever anything anywhere in the grid changed.
+
+Cells are named in global lattice coordinates ``floor(xy / resolution)`` (row = y, col = x),
+since grids grow on a global chunk lattice (occupancy.lattice_extent) and their origin moves.
+Outside the grid a layer reads its ``fill`` value (unknown, reachable): a cell that enters the
+grid with a value other than its fill counts as changed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_LATTICE_TOL = 1e-6  # [cells] an origin this close to the lattice is on it
+
+
+class CellChanges:
+    """Per cell, the last grid version that changed one of the observed layers."""
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self._layers: tuple[np.ndarray, ...] | None = None
+        self._fills: tuple = ()
+        self._changed_at = np.zeros((0, 0), dtype=np.int64)
+        self._offset_rc = np.zeros(2, dtype=np.int64)  # global cell of array index (0, 0)
+        self._resolution_m: float | None = None
+        self._first_version = 0  # history before it is unknown: everything changed
+        self._version: int | None = None
+
+    def observe(self, version: int, origin_xy: np.ndarray, resolution_m: float,
+                layers: tuple[np.ndarray, ...], fills: tuple) -> bool:
+        """Record the grid of ``version`` (its layers, each (H, W), and the value each reads
+        outside the grid). False when it does not continue the grids seen so far (another
+        resolution, an origin off the lattice, a shrunk extent, an older version): the
+        history starts afresh and every earlier version counts as changed everywhere."""
+        if version == self._version:
+            return True
+        offset = np.asarray(origin_xy, float)[::-1] / resolution_m
+        offset_rc = np.rint(offset).astype(np.int64)
+        continues = (self._layers is not None and resolution_m == self._resolution_m
+                     and version > self._version and len(layers) == len(self._layers)
+                     and np.abs(offset - offset_rc).max() < _LATTICE_TOL)
+        shape = layers[0].shape
+        if continues:
+            r0, c0 = self._offset_rc - offset_rc  # the old grid's place in the new one
+            h, w = self._changed_at.shape
+            continues = r0 >= 0 and c0 >= 0 and r0 + h <= shape[0] and c0 + w <= shape[1]
+        if not continues:
+            self.reset()
+            self._first_version = version
+            self._changed_at = np.zeros(shape, dtype=np.int64)
+        else:
+            changed = np.zeros(shape, dtype=bool)
+            for new, old, fill in zip(layers, self._layers, fills, strict=True):
+                was = np.full(shape, fill, dtype=new.dtype)
+                was[r0:r0 + h, c0:c0 + w] = old
+                changed |= new != was
+            changed_at = np.zeros(shape, dtype=np.int64)
+            changed_at[r0:r0 + h, c0:c0 + w] = self._changed_at
+            changed_at[changed] = version
+            self._changed_at = changed_at
+        self._layers = tuple(np.array(layer, copy=True) for layer in layers)
+        self._fills = tuple(fills)
+        self._offset_rc = offset_rc
+        self._resolution_m = resolution_m
+        self._version = version
+        return continues
+
+    @property
+    def version(self) -> int | None:
+        """The last grid version observed (None before the first)."""
+        return self._version
+
+    def global_cells(self, cells_rc: np.ndarray) -> np.ndarray:
+        """Cells [row, col] of the last observed grid in global lattice coordinates."""
+        return np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
+
+    def changed_since(self, version: int, global_rc: np.ndarray) -> bool:
+        """Whether a grid after ``version`` changed any of the cells (global lattice [row,
+        col]); cells outside the grid never changed (they read their fill throughout)."""
+        if self._version is None or version < self._first_version:
+            return True
+        rc = np.asarray(global_rc, dtype=np.int64).reshape(-1, 2) - self._offset_rc
+        h, w = self._changed_at.shape
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
+        rc = rc[inside]
+        return bool(rc.size) and bool((self._changed_at[rc[:, 0], rc[:, 1]] > version).any())
