@@ -16,30 +16,13 @@ import numpy as np
 from scipy import ndimage
 
 from gnt_slam.config import PlanningConfig
+from gnt_slam.planning.grid_layers import FREE, OCCUPIED, UNKNOWN, GridLayers, state_from_counts
 from gnt_slam.planning.raytrace import accumulate_counts, keyframe_bounds, lattice_extent
 from gnt_slam.slam.base import Keyframe
 
 log = logging.getLogger(__name__)
 
-UNKNOWN = -1
-FREE = 0
-OCCUPIED = 100
 _EIGHT = np.ones((3, 3), dtype=bool)
-
-
-def state_from_counts(hits: np.ndarray, passes: np.ndarray, config: PlanningConfig) -> np.ndarray:
-    """int8 cell states: occupied wins where hits are a large enough share of observations."""
-    seen = (hits + passes) > 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        occupied = (hits > 0) & (hits >= config.occupied_min_ratio * (hits + passes))
-    free = seen & ~occupied
-    if config.fill_free_holes:
-        # one-cell unknown holes between beams that diverge at long range
-        free |= ndimage.binary_closing(free, structure=_EIGHT) & ~seen
-    state = np.full(hits.shape, UNKNOWN, dtype=np.int8)
-    state[free] = FREE
-    state[occupied] = OCCUPIED
-    return state
 
 
 class OccupancyGrid:
@@ -54,6 +37,7 @@ class OccupancyGrid:
         version: int = 0,
         lethal_m: float | None = None,
         contact: np.ndarray | None = None,
+        clearance_m: np.ndarray | None = None,
     ):
         self.state = np.asarray(state, dtype=np.int8)
         self.origin_xy = np.asarray(origin_xy, dtype=float).reshape(2)
@@ -70,8 +54,11 @@ class OccupancyGrid:
         self.occupied = self.state == OCCUPIED
         self.free = self.state == FREE
         self.known = self.state != UNKNOWN
-        # distance from each cell centre to the nearest occupied cell centre [m]
-        if self.occupied.any():
+        # distance from each cell centre to the nearest occupied cell centre [m] (the
+        # GridBuilder's is kept incrementally, capped where no planning rule looks further)
+        if clearance_m is not None:
+            self.clearance_m = clearance_m
+        elif self.occupied.any():
             self.clearance_m = ndimage.distance_transform_edt(~self.occupied) * self.resolution_m
         else:
             self.clearance_m = np.full(self.state.shape, np.inf)
@@ -213,6 +200,10 @@ class GridBuilder:
         self._integrated_T: list[np.ndarray] = []  # the pose each keyframe was integrated at
         self._moved = False
         self.moved_reintegrated = 0  # keyframes re-integrated after loop closures
+        # cell states and clearance, kept up to date in the windows whose counts changed
+        self._layers = GridLayers(planning_config, self.inflation_m)
+        self._dirty: list[tuple[np.ndarray, np.ndarray]] = []  # changed boxes [lo_xy, hi_xy]
+        self._contact: tuple | None = None  # (shape, origin, n contacts, mask) last drawn
 
     @property
     def grid(self) -> OccupancyGrid | None:
@@ -239,10 +230,13 @@ class GridBuilder:
             self._integrate(new)
         self._moved = False
         self._version += 1
-        state = state_from_counts(self._hits, self._passes, self.config)
+        state, clearance_m = self._layers.update(self._hits, self._passes, self._origin_xy,
+                                                 self._dirty)
+        self._dirty = []
         self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
                                    self.inflation_m, version=self._version,
-                                   lethal_m=self.lethal_m, contact=self._contact_mask(state.shape))
+                                   lethal_m=self.lethal_m, contact=self._contact_mask(state.shape),
+                                   clearance_m=clearance_m)
         self._grid.epoch = self.full_rebuilds  # changes when many keyframes were re-integrated
         return self._grid
 
@@ -262,7 +256,9 @@ class GridBuilder:
             self.full_rebuilds += 1  # most of the map moved: hidden-region caches go too
         was = [replace(keyframes[i], T_map_robot=old_T[i]) for i in moved]
         now = [keyframes[i] for i in moved]
-        self._ensure_extent(*keyframe_bounds(now, self.max_range_m))
+        now_bounds = keyframe_bounds(now, self.max_range_m)
+        self._ensure_extent(*now_bounds)
+        self._dirty += [keyframe_bounds(was, self.max_range_m), now_bounds]
         res, step = self.config.grid_resolution_m, self.config.ray_step_cells
         accumulate_counts(self._hits, self._passes, self._origin_xy, res, was, self.max_range_m,
                           step, sign=-1)
@@ -290,6 +286,12 @@ class GridBuilder:
         self._contacts_changed = False
         if not self.contacts_xy:
             return None
+        key = (shape, tuple(self._origin_xy), len(self.contacts_xy))
+        if self._contact is None or self._contact[0] != key:  # drawn again when it changed
+            self._contact = (key, self._draw_contacts(shape))
+        return self._contact[1]
+
+    def _draw_contacts(self, shape: tuple[int, int]) -> np.ndarray:
         res = self.config.grid_resolution_m
         ij = np.floor((np.array(self.contacts_xy) - self._origin_xy) / res).astype(int)
         h, w = shape
@@ -301,11 +303,15 @@ class GridBuilder:
     def _reset(self) -> None:
         self.n_integrated = 0
         self._integrated_T = []
+        self._dirty = []
+        self._layers = GridLayers(self.config, self.inflation_m)
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
 
     def _integrate(self, keyframes: Sequence[Keyframe]) -> None:
-        self._ensure_extent(*keyframe_bounds(keyframes, self.max_range_m))
+        bounds = keyframe_bounds(keyframes, self.max_range_m)
+        self._ensure_extent(*bounds)
+        self._dirty.append(bounds)
         accumulate_counts(self._hits, self._passes, self._origin_xy,
                           self.config.grid_resolution_m, keyframes, self.max_range_m,
                           self.config.ray_step_cells)

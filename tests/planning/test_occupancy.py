@@ -175,3 +175,42 @@ def test_a_bumper_contact_makes_cells_costly_not_walls(scene, planning_config):
     assert after.state[tuple(ahead)] == before.state[tuple(ahead)]  # not made a wall
     factor = cost_factor(after, planning_config)
     assert factor[tuple(ahead)] >= 1.0 + planning_config.contact_penalty
+
+
+def test_builder_layers_kept_in_windows_equal_a_whole_grid_computation(scene, planning_config):
+    """The builder recomputes states and clearance only where counts changed (new keyframes,
+    moved ones after a loop closure, growth): after every update they equal the computation
+    over the whole grid of the same counts, and a from-scratch build of the same keyframes."""
+    from gnt_slam.planning.grid_layers import capped_clearance, state_from_counts
+    from gnt_slam.planning.paths import cost_factor
+
+    walls = np.vstack([scene.box(-1, -1, 30, 12), [[8, -1, 8, 5], [8, 6, 8, 12]],
+                       [[3, 3, 5, 3], [15, 8, 19, 8], [22, 2, 22, 6]]])
+    poses = [(0.5 + 0.6 * i, 5.0 + 2.0 * np.sin(0.4 * i), 0.35 * i) for i in range(45)]
+    kfs = scene.keyframes(walls, poses, n_beams=181, fov_rad=np.pi)
+    builder = GridBuilder(planning_config, 8.0, 0.2)
+    rebuilds = 0
+    for k in range(1, len(kfs) + 1):
+        if k in (20, 35):  # a loop closure moves a few old keyframes a little
+            rebuilds += 1
+            for kf in kfs[k - 12:k - 6]:
+                kf.T_map_robot = kf.T_map_robot + np.array([0.08, -0.05, 0.01])
+        grid = builder.update(_fake_mapper(kfs[:k], rebuilds=rebuilds))
+        state = state_from_counts(builder._hits, builder._passes, planning_config)
+        assert np.array_equal(grid.state, state), k
+        cap_m = builder._layers.cap_m
+        clearance = capped_clearance(state == OCCUPIED, grid.resolution_m, cap_m)
+        assert np.array_equal(grid.clearance_m, clearance), k
+    assert builder._layers.window_updates > builder._layers.full_updates > 0
+    assert builder.moved_reintegrated > 0
+    # the planning layers equal those of a build from scratch (uncapped clearance)
+    batch = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    off = np.rint((batch.origin_xy - grid.origin_xy) / grid.resolution_m).astype(int)
+    h, w = batch.shape
+    window = np.s_[off[1]:off[1] + h, off[0]:off[0] + w]
+    assert np.mean(grid.state[window] != batch.state) < 0.002  # cell-edge rounding only
+    exact = OccupancyGrid(grid.state, grid.origin_xy, grid.resolution_m, grid.inflation_m,
+                          lethal_m=grid.lethal_m)  # uncapped clearance of the same states
+    for layer in ("traversable", "narrow", "free", "known"):
+        assert np.array_equal(getattr(grid, layer), getattr(exact, layer)), layer
+    assert np.array_equal(cost_factor(grid, planning_config), cost_factor(exact, planning_config))
