@@ -31,7 +31,8 @@ def set_children(graph: nx.DiGraph, node: Any, kids: list[Any] | tuple[Any, ...]
 
 def tree_state(graph: nx.DiGraph) -> TreeState:
     """A copy of every node's attributes and ordered children (attribute values are immutable)."""
-    return {n: (dict(graph.nodes[n]), tuple(graph.successors(n))) for n in graph.nodes}
+    succ = graph._succ  # networkx's own dicts: no view object per node
+    return {n: (dict(attrs), tuple(succ[n])) for n, attrs in graph._node.items()}
 
 
 def diff_states(before: TreeState, after: TreeState) -> tuple[dict, dict]:

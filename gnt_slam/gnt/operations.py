@@ -204,7 +204,15 @@ def cyclic_run(kids: list[int], preferred: tuple[int, ...]) -> list[int]:
 
 def leaves_of(graph: nx.DiGraph, node) -> list:
     """Leaves of the subtree under ``node`` (the node itself when it is a leaf), in order."""
-    kids = children_of(graph, node)
-    if not kids:
+    succ = graph._succ  # networkx's insertion-ordered successor dicts (no view per node)
+    if not succ[node]:
         return [] if node == ROOT else [node]
-    return [leaf for k in kids for leaf in leaves_of(graph, k)]
+    leaves, stack = [], [node]
+    while stack:  # pre-order, children left to right
+        n = stack.pop()
+        kids = succ[n]
+        if kids:
+            stack.extend(reversed(kids))
+        else:
+            leaves.append(n)
+    return leaves
