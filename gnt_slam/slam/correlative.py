@@ -21,6 +21,7 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt, maximum_filter
 
 _BATCH_BLOCKS = 32  # blocks expanded per branch-and-bound round
+_BOUND_CHUNK_INDICES = 1 << 16  # look-ups per chunk of the level-1 bound (~0.5 MB of indices)
 
 
 @dataclass(frozen=True)
@@ -135,9 +136,14 @@ def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
     n_blocks = int(np.ceil(window_xy_m / (k * res)))
     starts = np.arange(-n_blocks, n_blocks + 1) * k - k // 2  # block starts, centred window
     ob_r, ob_c = (a.ravel() for a in np.meshgrid(starts, starts, indexing="ij"))  # (B,)
-    # level 1: bound of every (rotation, block), the mean over points of the block maxima
-    bound = np.take(grid.coarse, base[:, None, :] + (ob_r * W + ob_c)[None, :, None]
-                    ).mean(axis=2)  # (M, B)
+    # level 1: bound of every (rotation, block), the mean over points of the block maxima,
+    # a few rotations at a time so the (rotations, B, N) index array stays in cache
+    block_offsets = (ob_r * W + ob_c)[None, :, None]
+    bound = np.empty((len(thetas), len(ob_r)), dtype=grid.coarse.dtype)  # (M, B)
+    chunk = max(1, _BOUND_CHUNK_INDICES // max(1, len(ob_r) * len(pts)))
+    for m0 in range(0, len(thetas), chunk):
+        bound[m0:m0 + chunk] = np.take(grid.coarse, base[m0:m0 + chunk, None, :]
+                                       + block_offsets).mean(axis=2)
     order = np.argsort(bound, axis=None)[::-1][:max_blocks]
     fr, fc = (a.ravel() for a in np.meshgrid(np.arange(k), np.arange(k), indexing="ij"))
     expanded = []  # per batch: (score, m, dr, dc) of each block's best translation
