@@ -71,19 +71,20 @@ class GridGraph:
 
 def _tree_lengths_m(pred: np.ndarray, cells_rc: np.ndarray, resolution_m: float) -> np.ndarray:
     """Geometric length from the source along the shortest-path tree, by pointer jumping
-    (log2(depth) vectorised passes over the still-climbing nodes): len[i] = step(i) +
-    len[pred[i]]."""
-    step = np.zeros(len(pred))
-    active = np.nonzero(pred >= 0)[0]
-    d_rc = cells_rc[active] - cells_rc[pred[active]]
-    step[active] = resolution_m * np.where((d_rc != 0).all(axis=1), np.sqrt(2.0), 1.0)
-    ptr = pred.astype(np.int32)
-    while len(active):
-        up = ptr[active]
-        step[active] += step[up]
-        ptr[active] = ptr[up]
-        active = active[ptr[active] >= 0]
-    return step
+    (log2(depth) vectorised passes over whole arrays): len[i] = step(i) + len[pred[i]]. The
+    source and unreached nodes point to themselves with step 0, so no pass needs a mask."""
+    n = len(pred)
+    own = np.arange(n, dtype=np.int32)
+    ptr = np.where(pred >= 0, pred, own).astype(np.int32)
+    d_rc = cells_rc - cells_rc[ptr]
+    length = np.where((d_rc != 0).all(axis=1), resolution_m * np.sqrt(2.0), resolution_m)
+    length[ptr == own] = 0.0
+    while True:
+        up = ptr[ptr]
+        length += length[ptr]  # the old lengths on the right: one doubling step
+        if np.array_equal(up, ptr):
+            return length
+        ptr = up
 
 
 class DistanceField:
