@@ -200,6 +200,8 @@ class GridBuilder:
         self._integrated_T: list[np.ndarray] = []  # the pose each keyframe was integrated at
         self._moved = False
         self.moved_reintegrated = 0  # keyframes re-integrated after loop closures
+        self._backlog = False  # moved keyframes wait for re-integration
+        self._big_correction = False  # a closure moved most keyframes: epoch when caught up
         # cell states and clearance, kept up to date in the windows whose counts changed
         self._layers = GridLayers(planning_config, self.inflation_m)
         self._dirty: list[tuple[np.ndarray, np.ndarray]] = []  # changed boxes [lo_xy, hi_xy]
@@ -220,8 +222,9 @@ class GridBuilder:
         if len(keyframes) < self.n_integrated:
             self._reset()
             self.full_rebuilds += 1
-        elif rebuilds != self._map_rebuilds and self.n_integrated:
-            self._reintegrate_moved(keyframes[:self.n_integrated])
+        elif (rebuilds != self._map_rebuilds or self._backlog) and self.n_integrated:
+            self._reintegrate_moved(keyframes[:self.n_integrated],
+                                    rebuilt=rebuilds != self._map_rebuilds)
         self._map_rebuilds = rebuilds
         new = keyframes[self.n_integrated:]
         if self._grid is not None and not new and not self._contacts_changed and not self._moved:
@@ -240,20 +243,30 @@ class GridBuilder:
         self._grid.epoch = self.full_rebuilds  # changes when many keyframes were re-integrated
         return self._grid
 
-    def _reintegrate_moved(self, keyframes: Sequence[Keyframe]) -> None:
+    def _reintegrate_moved(self, keyframes: Sequence[Keyframe], rebuilt: bool = True) -> None:
         """Keyframes whose pose changed by more than half a cell at max range: out with the
-        pose they were integrated at, in with the current one."""
+        pose they were integrated at, in with the current one. At most
+        ``max_reintegrated_per_update`` of them per update, the largest shifts first; the
+        others stay in the backlog for the next updates (a keyframe moved again meanwhile is
+        re-integrated once, at its latest pose)."""
         old_T = np.array(self._integrated_T)
         new_T = np.array([kf.T_map_robot for kf in keyframes])
         shift_m = np.hypot(*(new_T[:, :2] - old_T[:, :2]).T) + self.max_range_m * np.abs(
             np.angle(np.exp(1j * (new_T[:, 2] - old_T[:, 2]))))
         moved = np.flatnonzero(shift_m > 0.5 * self.config.grid_resolution_m)
+        if rebuilt and moved.size > 0.5 * len(keyframes):
+            self._big_correction = True  # most of the map moved: hidden-region caches go too
+        budget = self.config.max_reintegrated_per_update
+        self._backlog = moved.size > budget
+        if self._backlog:
+            moved = np.sort(moved[np.argsort(-shift_m[moved], kind="stable")[:budget]])
+        if not self._backlog and self._big_correction:  # the grid has caught up with it
+            self.full_rebuilds += 1
+            self._big_correction = False
         if moved.size == 0:
             return
         self._moved = True
         self.moved_reintegrated += int(moved.size)
-        if moved.size > 0.5 * len(keyframes):
-            self.full_rebuilds += 1  # most of the map moved: hidden-region caches go too
         was = [replace(keyframes[i], T_map_robot=old_T[i]) for i in moved]
         now = [keyframes[i] for i in moved]
         now_bounds = keyframe_bounds(now, self.max_range_m)
@@ -305,6 +318,7 @@ class GridBuilder:
         self._integrated_T = []
         self._dirty = []
         self._layers = GridLayers(self.config, self.inflation_m)
+        self._backlog = self._big_correction = False
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
 

@@ -214,3 +214,33 @@ def test_builder_layers_kept_in_windows_equal_a_whole_grid_computation(scene, pl
     for layer in ("traversable", "narrow", "free", "known"):
         assert np.array_equal(getattr(grid, layer), getattr(exact, layer)), layer
     assert np.array_equal(cost_factor(grid, planning_config), cost_factor(exact, planning_config))
+
+
+def test_moved_keyframes_wait_in_a_backlog_and_drain_to_the_unbounded_grid(scene, planning_config):
+    """With at most two re-integrations per update, a closure that moved six keyframes takes
+    three updates (largest shifts first); drained, the grid is the one an unbounded builder
+    makes, and the epoch (most of the map moved) changes once, when the grid has caught up."""
+    poses = [(2.0 + 0.7 * i, 3.0 + 0.3 * i, 0.2 * i) for i in range(8)]
+    kfs = scene.keyframes(scene.box(0, 0, 12, 9), poses, n_beams=181, fov_rad=np.pi)
+    bounded = GridBuilder(planning_config.model_copy(update={"max_reintegrated_per_update": 2}),
+                          8.0, 0.2)
+    unbounded = GridBuilder(planning_config, 8.0, 0.2)
+    for builder in (bounded, unbounded):
+        builder.update(_fake_mapper(kfs, rebuilds=0))
+    for k, kf in enumerate(kfs[:6]):  # the closure: shifts growing with k
+        kf.T_map_robot = kf.T_map_robot + np.array([0.05 * (k + 1), 0.0, 0.01])
+    expected = unbounded.update(_fake_mapper(kfs, rebuilds=1))
+    grids, done = [], []
+    for _ in range(4):
+        grids.append(bounded.update(_fake_mapper(kfs, rebuilds=1)))
+        done.append([bool(np.allclose(bounded._integrated_T[i], kfs[i].T_map_robot))
+                     for i in range(6)])
+    assert done[0] == [False] * 4 + [True] * 2  # the largest shifts first
+    assert done[1] == [False] * 2 + [True] * 4 and all(done[2])
+    assert [g.version for g in grids] == [2, 3, 4, 4]  # three batches, then nothing to do
+    assert bounded.moved_reintegrated == unbounded.moved_reintegrated == 6
+    assert [g.epoch for g in grids] == [0, 0, 1, 1] and expected.epoch == 1
+    assert np.array_equal(bounded._hits, unbounded._hits)
+    assert np.array_equal(bounded._passes, unbounded._passes)
+    assert np.array_equal(grids[-1].state, expected.state)
+    assert np.array_equal(grids[-1].clearance_m, expected.clearance_m)
