@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gnt_slam.gaps.types import Side, TrackedGap
-from gnt_slam.planning.grid_changes import CellChanges
+from gnt_slam.planning.grid_changes import CellChanges, Footprint
 
 N_RAYS = 24
 SPAN_RAD = math.pi / 2
@@ -106,7 +106,7 @@ class HiddenRegionJudge:
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion, np.ndarray]] = {}
+        self._cache: dict[tuple, tuple[int, HiddenRegion, Footprint]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
 
@@ -134,10 +134,10 @@ class HiddenRegionJudge:
                 return region
         region, cells = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
                                unseen_mask=self._unseen)
-        self._cache[key] = (grid.version, region, self._changes.global_cells(cells))
+        self._cache[key] = (grid.version, region, self._changes.footprint(cells))
         return region
 
-    def _changed(self, grid, version: int, footprint: np.ndarray) -> bool:
+    def _changed(self, grid, version: int, footprint: Footprint) -> bool:
         """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid
         is not the one ``start_step`` saw)."""
         if self._changes.version != grid.version:

@@ -3,9 +3,9 @@
 A value computed from a few cells of the grid (what a gap hides: a sweep of rays from its
 tangent point) stays valid while those cells keep their values. :class:`CellChanges` keeps,
 for every cell, the version of the last grid that changed it, in any of the layers it is shown
-(the cell states, the reachable-unknown mask). A cached value then needs only its footprint
-(the cells it read) checked against that array, ``O(footprint)``, instead of being recomputed
-whenever anything anywhere in the grid changed.
+(the cell states, the reachable-unknown mask). A cached value then needs only its
+:class:`Footprint` (the cells it read) checked against that array, one gather of
+``O(footprint)``, instead of being recomputed whenever anything anywhere in the grid changed.
 
 Cells are named in global lattice coordinates ``floor(xy / resolution)`` (row = y, col = x),
 since grids grow on a global chunk lattice (occupancy.lattice_extent) and their origin moves.
@@ -79,17 +79,36 @@ class CellChanges:
         """The last grid version observed (None before the first)."""
         return self._version
 
-    def global_cells(self, cells_rc: np.ndarray) -> np.ndarray:
-        """Cells [row, col] of the last observed grid in global lattice coordinates."""
-        return np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
+    def footprint(self, cells_rc: np.ndarray) -> Footprint:
+        """The cells [row, col] of the last observed grid as a footprint for
+        :meth:`changed_since` (global lattice cells, each once)."""
+        rc = np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
+        return Footprint(np.unique(rc, axis=0))
 
-    def changed_since(self, version: int, global_rc: np.ndarray) -> bool:
-        """Whether a grid after ``version`` changed any of the cells (global lattice [row,
-        col]); cells outside the grid never changed (they read their fill throughout)."""
+    def changed_since(self, version: int, footprint: Footprint) -> bool:
+        """Whether a grid after ``version`` changed any cell of the footprint; cells outside
+        the grid never changed (they read their fill throughout)."""
         if self._version is None or version < self._first_version:
             return True
-        rc = np.asarray(global_rc, dtype=np.int64).reshape(-1, 2) - self._offset_rc
-        h, w = self._changed_at.shape
-        inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
-        rc = rc[inside]
-        return bool(rc.size) and bool((self._changed_at[rc[:, 0], rc[:, 1]] > version).any())
+        flat = footprint.flat(self._offset_rc, self._changed_at.shape)
+        return bool(flat.size) and bool(self._changed_at.ravel()[flat].max() > version)
+
+
+class Footprint:
+    """Global lattice cells a cached value read, with their flat indices in the current grid
+    layout (recomputed only when the grid grew)."""
+
+    def __init__(self, global_rc: np.ndarray):
+        self.global_rc = global_rc
+        self._layout: tuple | None = None
+        self._flat = np.zeros(0, dtype=np.int64)
+
+    def flat(self, offset_rc: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+        layout = (int(offset_rc[0]), int(offset_rc[1]), *shape)
+        if layout != self._layout:
+            rc = self.global_rc - offset_rc
+            h, w = shape
+            inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
+            self._flat = rc[inside, 0] * w + rc[inside, 1]
+            self._layout = layout
+        return self._flat

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gnt_slam.planning.grid_changes import CellChanges
+from gnt_slam.planning.grid_changes import CellChanges, Footprint
 
 RES = 0.1
 
@@ -42,37 +42,34 @@ def _grids(seed, n=12):
 
 
 def test_changed_since_equals_a_replay_of_every_version():
+    """Footprints made along the way (kept across growth of the grid) are checked at every
+    later version against a replay: did any version after theirs change one of their cells?"""
     for seed in range(20):
         grids = _grids(seed)
         changes = CellChanges()
         rng = np.random.default_rng(100 + seed)
+        footprints = []  # (version made, cells, Footprint)
         for v, (state, mask, off) in enumerate(grids, start=1):
             origin_xy = off[::-1] * RES
             assert changes.observe(v, origin_xy, RES, (state, mask), (-1, True)) == (v > 1)
-            for since in range(1, v + 1):
-                cells = np.column_stack([rng.integers(off[0] - 3, off[0] + state.shape[0] + 3, 5),
-                                         rng.integers(off[1] - 3, off[1] + state.shape[1] + 3, 5)])
-                then = _read(grids[since - 1], cells)
-                expected = any(
-                    any((a != b).any() for a, b in zip(_read(g, cells), then, strict=True))
-                    for g in grids[since:v])
-                # a cell that changed and changed back still counts: compare with the last
-                # version of each change instead of the first
+            cells = np.column_stack([rng.integers(off[0] - 3, off[0] + state.shape[0] + 3, 5),
+                                     rng.integers(off[1] - 3, off[1] + state.shape[1] + 3, 5)])
+            footprints.append((v, cells, Footprint(cells)))
+            for since, cells, footprint in footprints:
                 replay = any(any((a != b).any() for a, b in
                                  zip(_read(grids[u], cells), _read(grids[u - 1], cells),
                                      strict=True)) for u in range(since, v))
-                assert changes.changed_since(since, cells) == replay
-                assert replay or not expected
+                assert changes.changed_since(since, footprint) == replay
 
 
 def test_a_grid_that_does_not_continue_the_history_changes_everything():
     changes = CellChanges()
     state, mask = np.zeros((4, 4), np.int8), np.zeros((4, 4), bool)
     changes.observe(1, np.zeros(2), RES, (state, mask), (-1, True))
-    assert not changes.changed_since(1, np.array([[0, 0]]))
+    assert not changes.changed_since(1, Footprint(np.array([[0, 0]])))
     # shrunk: the history restarts at version 2
     assert not changes.observe(2, np.zeros(2), RES, (state[:2], mask[:2]), (-1, True))
-    assert changes.changed_since(1, np.array([[0, 0]]))
-    assert not changes.changed_since(2, np.array([[0, 0]]))
+    assert changes.changed_since(1, Footprint(np.array([[0, 0]])))
+    assert not changes.changed_since(2, Footprint(np.array([[0, 0]])))
     # an origin off the lattice
     assert not changes.observe(3, np.array([0.05, 0.0]), RES, (state, mask), (-1, True))
