@@ -22,20 +22,24 @@ log = logging.getLogger(__name__)
 _NEIGHBOURS_RC = np.array([[-1, -1], [-1, 0], [-1, 1], [0, -1], [0, 1], [1, -1], [1, 0], [1, 1]])
 
 
-def cost_factor(grid: OccupancyGrid, config: PlanningConfig) -> np.ndarray:
+def cost_factor(grid: OccupancyGrid, config: PlanningConfig,
+                cells_rc: np.ndarray | None = None) -> np.ndarray:
     """Per-cell multiplier >= 1: 1 + wall_penalty at the inflation boundary, fading linearly
     to 1 at wall_penalty_distance_m beyond it, so paths keep a little away from walls; narrow
     passage cells (inside the inflation but clear of the lethal radius) add narrow_penalty, so
     a path squeezes through a tight doorway only when there is no comfortable way round
     (costmap_2d's inflation cost decaying outward from the inscribed radius, Marder-Eppstein
     et al., "The Office Marathon", ICRA 2010); cells where the bumper touched something add
-    contact_penalty."""
-    factor = np.ones(grid.shape)
+    contact_penalty. With ``cells_rc`` (N, 2) only at those cells (N,)."""
+    at = np.s_[:] if cells_rc is None else (cells_rc[:, 0], cells_rc[:, 1])
+    clearance_m = grid.clearance_m[at]
+    factor = np.ones(clearance_m.shape)
     if config.wall_penalty_distance_m > 0.0:
-        excess_m = grid.clearance_m - grid.inflation_m
+        excess_m = clearance_m - grid.inflation_m
         closeness = np.clip(1.0 - excess_m / config.wall_penalty_distance_m, 0.0, 1.0)
         factor += config.wall_penalty * closeness
-    return factor + config.narrow_penalty * grid.narrow + config.contact_penalty * grid.contact
+    return (factor + config.narrow_penalty * grid.narrow[at]
+            + config.contact_penalty * grid.contact[at])
 
 
 class GridGraph:
@@ -59,7 +63,7 @@ class GridGraph:
         # exactly 8 entries, so the CSR arrays are the (N, 8) table itself
         own = np.arange(n, dtype=np.int32)[:, None]
         nb = np.where(nb >= 0, nb, own)
-        factor = cost_factor(grid, config)[self.cells_rc[:, 0], self.cells_rc[:, 1]]
+        factor = cost_factor(grid, config, self.cells_rc)
         step_m = grid.resolution_m * np.hypot(*_NEIGHBOURS_RC.T)
         wt = step_m[None, :] * 0.5 * (factor[:, None] + factor[nb])
         indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
