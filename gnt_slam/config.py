@@ -273,8 +273,10 @@ class PlanningConfig(_Section):
     grid_chunk_cells: int = Field(64, ge=8)  # the grid grows in chunks of this many cells
     fill_free_holes: bool = True  # close one-cell unknown holes between diverging beams
     # keyframes a loop closure moved, re-integrated per grid update (the largest shifts
-    # first; the rest wait for the next steps): bounds the cost of one step after a closure
-    max_reintegrated_per_update: int = Field(16, ge=1)
+    # first; the rest wait for the next steps): bounds the cost of one step after a closure.
+    # None: all at once (a bound changes the runs: on cave seed 0, 16 gave the same coverage
+    # and path to 95 % but ATE 0.70 m instead of 0.29 m; judge on a benchmark before setting)
+    max_reintegrated_per_update: int | None = Field(None, ge=1)
     # path search
     wall_penalty: float = Field(2.0, ge=0.0)  # extra cost factor at the inflation boundary
     wall_penalty_distance_m: float = Field(0.3, ge=0.0)  # penalty fades to 0 this far out

@@ -263,7 +263,7 @@ class GridBuilder:
         moved = np.flatnonzero(shift_m > 0.5 * self.config.grid_resolution_m)
         if rebuilt and moved.size > 0.5 * len(keyframes):
             self._big_correction = True  # most of the map moved: hidden-region caches go too
-        budget = self.config.max_reintegrated_per_update
+        budget = self.config.max_reintegrated_per_update or len(keyframes)
         self._backlog = moved.size > budget
         if self._backlog:
             moved = np.sort(moved[np.argsort(-shift_m[moved], kind="stable")[:budget]])
