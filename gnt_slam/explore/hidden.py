@@ -98,15 +98,16 @@ class HiddenRegionJudge:
     Between full rebuilds (loop closures) the grid changes only within sensor reach of the
     robot's new keyframes, so a cached answer for a gap farther than two sensor ranges from the
     robot stays valid: the per-step cost follows the gaps near the robot, not every leaf of
-    the tree. Nearer, an answer stays valid while none of the cells its sweep read (its
-    footprint) changed in a later grid (``planning.grid_changes``): the same answer a
+    the tree. Nearer, the answer for the same sweep (a leaf judged from its last sighting:
+    the same tangent point and viewpoint) stays valid while none of the cells it read (its
+    footprint) changed in a later grid (``planning.grid_changes``): exactly the answer a
     recomputation would give, at the cost of a look-up."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float):
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion, Footprint]] = {}
+        self._cache: dict[tuple, tuple[int, HiddenRegion, Footprint, tuple]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
 
@@ -127,14 +128,18 @@ class HiddenRegionJudge:
         q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
         key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
         hit = self._cache.get(key)
+        inputs = (*gap.mean_xy, *from_xy[:2])
         if hit is not None:
-            version, region, footprint = hit
+            version, region, footprint, hit_inputs = hit
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
-            if version == grid.version or far or not self._changed(grid, version, footprint):
+            if version == grid.version or far:
+                return region
+            # the same sweep (a leaf judged from its last sighting) over unchanged cells
+            if hit_inputs == inputs and not self._changed(grid, version, footprint):
                 return region
         region, cells = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
                                unseen_mask=self._unseen)
-        self._cache[key] = (grid.version, region, self._changes.footprint(cells))
+        self._cache[key] = (grid.version, region, self._changes.footprint(cells), inputs)
         return region
 
     def _changed(self, grid, version: int, footprint: Footprint) -> bool:
