@@ -81,9 +81,9 @@ class CellChanges:
 
     def footprint(self, cells_rc: np.ndarray) -> Footprint:
         """The cells [row, col] of the last observed grid as a footprint for
-        :meth:`changed_since` (global lattice cells, each once)."""
-        rc = np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
-        return Footprint(np.unique(rc, axis=0))
+        :meth:`changed_since` (global lattice cells; a repeated cell costs a repeated look-up,
+        less than making them unique)."""
+        return Footprint(np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc)
 
     def changed_since(self, version: int, footprint: Footprint) -> bool:
         """Whether a grid after ``version`` changed any cell of the footprint; cells outside
