@@ -238,10 +238,7 @@ class Navigator:
 
     def _replan(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
         self.replans += 1
-        # the field the strategy's path costs ran, when its cost limit changes nothing here
-        field = self.distance_field(T_map_robot, grid, limit=self.config.local_field_cost)
-        if not field.covers(self.goal_xy, self.config.goal_snap_radius_m):
-            field = self.distance_field(T_map_robot, grid)
+        field = self.distance_field(T_map_robot, grid)
         goal_rc = field.snap_goal(self.goal_xy, self.config.goal_snap_radius_m)
         if goal_rc is None:
             log.debug("goal (%.2f, %.2f) unreachable", *self.goal_xy)

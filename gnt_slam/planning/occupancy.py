@@ -143,13 +143,6 @@ class OccupancyGrid:
         labels, _ = ndimage.label(open_, structure=_EIGHT)
         return labels
 
-    @cached_property
-    def traversable_labels(self) -> np.ndarray:
-        """Connected components (8-neighbour) of the traversable cells: the cells a Dijkstra
-        over the planning graph (paths.GridGraph) reaches from a start are its component."""
-        labels, _ = ndimage.label(self.traversable, structure=_EIGHT)
-        return labels
-
     def open_label_at(self, xy: np.ndarray) -> int:
         """The open component of a point (its nearest traversable cell's if it is not open)."""
         cell = self.world_to_cell(xy)[0]

@@ -160,24 +160,6 @@ class DistanceField:
         pick = comfortable if comfortable.any() else ok
         return cells[pick][np.argmin(gap_m[pick])]
 
-    def covers(self, goal_xy: np.ndarray, radius_m: float) -> bool:
-        """Whether ``snap_goal`` and the path to the snapped cell are those of the unlimited
-        field: the cost limit cut off no cell of the snap window that the start reaches (its
-        8-connected traversable component, OccupancyGrid.traversable_labels). Within the
-        limit Dijkstra settles the same cells in the same order, so costs and predecessors
-        are the same."""
-        if not np.isfinite(self.limit) or self.start_rc is None:
-            return True
-        grid = self.grid
-        n = int(np.ceil(radius_m / grid.resolution_m))
-        centre = grid.world_to_cell(goal_xy)[0]
-        dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
-        cells = np.column_stack([dr.ravel(), dc.ravel()]) + centre
-        cells = cells[grid.in_bounds(cells)]
-        labels = grid.traversable_labels
-        reached = labels[cells[:, 0], cells[:, 1]] == labels[self.start_rc[0], self.start_rc[1]]
-        return bool(np.isfinite(self.cost[cells[reached, 0], cells[reached, 1]]).all())
-
     def length_to_cell(self, cell_rc: np.ndarray) -> float:
         """Path length [m] to one cell: from the full field if computed, else by walking the
         path (cheap for a few targets)."""

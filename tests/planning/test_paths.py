@@ -135,24 +135,3 @@ def test_walked_length_equals_pointer_jumping_field(scene, planning_config):
     assert np.allclose(walked, full, equal_nan=True)
     assert np.isfinite(full).sum() >= 15
 
-
-def test_a_limited_field_that_covers_the_goal_gives_the_unlimited_path(scene, planning_config):
-    """Round the wall from (2, 2) the far side is beyond a small cost limit: a goal there is
-    not covered, a near goal is, and for it the snapped cell and the path equal the
-    unlimited field's."""
-    grid = _walled_room(scene, planning_config)
-    start_xy = np.array([2.0, 2.0])
-    full = DistanceField(grid, planning_config, start_xy)
-    limited = DistanceField(grid, planning_config, start_xy, limit=8.0)
-    radius_m = planning_config.goal_snap_radius_m
-    near_xy, far_xy = np.array([3.0, 4.0]), np.array([8.0, 2.0])
-    assert limited.covers(near_xy, radius_m) and not limited.covers(far_xy, radius_m)
-    assert full.covers(far_xy, radius_m)  # an unlimited field covers everything
-    cell = limited.snap_goal(near_xy, radius_m)
-    assert np.array_equal(cell, full.snap_goal(near_xy, radius_m))
-    assert np.array_equal(limited.path_to_cell(cell), full.path_to_cell(cell))
-    # a goal whose window holds only cells the start cannot reach is covered: none cut off
-    outside_xy = np.array([12.0, 5.0])
-    assert limited.covers(outside_xy, radius_m)
-    assert limited.snap_goal(outside_xy, radius_m) is None
-    assert full.snap_goal(outside_xy, radius_m) is None
