@@ -83,7 +83,8 @@ class CellChanges:
         """The cells [row, col] of the last observed grid as a footprint for
         :meth:`changed_since` (global lattice cells; a repeated cell costs a repeated look-up,
         less than making them unique)."""
-        return Footprint(np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc)
+        rc = np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
+        return Footprint(rc.astype(np.int32))  # cached per sweep: half the memory of int64
 
     def changed_since(self, version: int, footprint: Footprint) -> bool:
         """Whether a grid after ``version`` changed any cell of the footprint; cells outside
@@ -101,7 +102,7 @@ class Footprint:
     def __init__(self, global_rc: np.ndarray):
         self.global_rc = global_rc
         self._layout: tuple | None = None
-        self._flat = np.zeros(0, dtype=np.int64)
+        self._flat = np.zeros(0, dtype=np.int32)
 
     def flat(self, offset_rc: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
         layout = (int(offset_rc[0]), int(offset_rc[1]), *shape)
@@ -109,6 +110,6 @@ class Footprint:
             rc = self.global_rc - offset_rc
             h, w = shape
             inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
-            self._flat = rc[inside, 0] * w + rc[inside, 1]
+            self._flat = (rc[inside, 0] * w + rc[inside, 1]).astype(np.int32)
             self._layout = layout
         return self._flat
