@@ -28,8 +28,22 @@ from gnt_slam.geometry import unicycle_arc
 
 _ARC_SAMPLES = 10
 _FAN_ARCS = 13  # the arcs of the dynamic window tried when the commanded one is blocked
+_SUPPORT_M = 0.1  # a return needs a neighbour this close to count (supported_points)
 _APPROACH_TOLERANCE_M = 0.01  # closer than now by less than this is range noise
 _MIN_SPEED_FRACTION = 0.5  # an arc is usable when it allows this much of the commanded speed
+
+
+def supported_points(points_robot_xy: np.ndarray) -> np.ndarray:
+    """The points (in beam order) with a neighbouring return within ``_SUPPORT_M``: a surface
+    within the robot's reach is hit by several beams a degree apart, a spurious short return
+    (dust, a passing leg: the beam model's z_short) by one. Radius outlier removal with one
+    neighbour, along the scan."""
+    if len(points_robot_xy) < 2:
+        return points_robot_xy[:0]
+    gap_m = np.hypot(*np.diff(points_robot_xy, axis=0).T)
+    near_prev = np.concatenate([[False], gap_m <= _SUPPORT_M])
+    near_next = np.concatenate([gap_m <= _SUPPORT_M, [False]])
+    return points_robot_xy[near_prev | near_next]
 
 
 def admissible_speed(v_mps: float, omega_radps: float, points_robot_xy: np.ndarray,
@@ -61,7 +75,7 @@ def admissible_command(v_mps: float, omega_radps: float, points_robot_xy: np.nda
     if v_mps <= 0.0 or len(points_robot_xy) == 0:
         return v_mps, omega_radps, False
     reach_m = v_mps * horizon_s + clearance_m  # only points the disc can reach matter
-    near = points_robot_xy[np.hypot(*points_robot_xy.T) <= reach_m]
+    near = supported_points(points_robot_xy[np.hypot(*points_robot_xy.T) <= reach_m])
     if len(near) == 0:
         return v_mps, omega_radps, False
     fan = np.linspace(-max_omega_radps, max_omega_radps, _FAN_ARCS)

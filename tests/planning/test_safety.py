@@ -42,7 +42,7 @@ def test_a_wall_too_close_to_pass_or_swerve_blocks_the_robot():
 
 
 def test_a_post_ahead_is_passed_on_the_nearest_free_arc():
-    post = np.array([[0.48, 0.0]])  # straight on: under half the speed
+    post = np.array([[0.48, -0.02], [0.48, 0.0], [0.48, 0.02]])  # a leg: three beams
     v, omega, blocked = _check(0.5, 0.0, post)
     assert not blocked and omega != 0.0 and v >= 0.25
     # the arc chosen keeps its speed when checked again
@@ -61,3 +61,10 @@ def test_near_a_wall_the_robot_may_move_along_or_away_but_not_closer():
     assert _check(0.3, -0.5, wall)[2] is False  # turning away (to the right)
     v, omega, _ = _check(0.3, 1.2, wall)  # turning into it: another arc of the window
     assert omega < 1.2
+
+
+def test_a_lone_spurious_return_does_not_stop_the_robot_but_a_surface_does():
+    dust = np.array([[0.3, 0.0]])  # one beam's short return, no neighbour (z_short)
+    assert _check(0.5, 0.0, dust) == (0.5, 0.0, False)
+    wall = _wall_ahead(0.3)  # many beams
+    assert _check(0.5, 0.0, wall)[2] is True
