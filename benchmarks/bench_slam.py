@@ -34,7 +34,7 @@ def main() -> None:
     wall_s = time.perf_counter() - t0
     stats = run["slam"].stats
     duration_s = float(np.ptp(run["stamps_s"]))
-    print(f"log: {args.log}  scans: {len(run['carmen'].scans)}  keyframes: {stats.keyframes}  "
+    print(f"log: {args.log}  scans: {len(run['log'].scans)}  keyframes: {stats.keyframes}  "
           f"loops: {stats.loop_closures_accepted}  wall: {wall_s:.1f} s  "
           f"log duration: {duration_s:.0f} s  speed: {duration_s / wall_s:.1f}x real time")
     print(f"{'stage':<12} {'mean ms':>9} {'p95 ms':>9} {'max ms':>9} {'calls':>7}")
