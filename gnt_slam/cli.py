@@ -23,6 +23,12 @@ app = typer.Typer(
 )
 
 
+# rerun options shared by explore and slam
+RrdOption = Annotated[Path | None, typer.Option(help="Record the run to this rerun .rrd file.")]
+ViewerOption = Annotated[
+    bool, typer.Option("--viewer", help="Stream the run to a spawned rerun viewer.")]
+
+
 @app.command()
 def worlds(
     render: Annotated[
@@ -59,12 +65,8 @@ def explore(
     max_path_m: Annotated[
         float | None, typer.Option(help="Stop at this path length [m] (by odometry).")
     ] = None,
-    rrd: Annotated[
-        Path | None, typer.Option(help="Record the run to this rerun .rrd file.")
-    ] = None,
-    viewer: Annotated[
-        bool, typer.Option("--viewer", help="Stream the run to a spawned rerun viewer.")
-    ] = False,
+    rrd: RrdOption = None,
+    viewer: ViewerOption = False,
     faults: Annotated[
         str | None, typer.Option(help="Fault preset: none, realistic or harsh [config].")
     ] = None,
@@ -142,12 +144,8 @@ def slam(
     relations: Annotated[
         Path | None, typer.Option(help="Ground-truth relations (Kümmerle et al. 2009).")
     ] = None,
-    rrd: Annotated[
-        Path | None, typer.Option(help="Record the run to this rerun .rrd file.")
-    ] = None,
-    viewer: Annotated[
-        bool, typer.Option("--viewer", help="Stream the run to a spawned rerun viewer.")
-    ] = False,
+    rrd: RrdOption = None,
+    viewer: ViewerOption = False,
 ) -> None:
     """SLAM on a real CARMEN log or ROS bag; write trajectories, pose graph, maps and figures."""
     if (log is None) == (bag is None):
