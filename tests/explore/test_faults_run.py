@@ -1,7 +1,12 @@
 """Faults in the closed loop (issue 14): `none` is the clean run bit for bit, `harsh` does not
 crash, injected closures and a kidnap are counted, and the kidnap verdict has known answers."""
 
+import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,14 +32,23 @@ def run(config: GntSlamConfig, world: str, steps: int) -> tuple[Mission, dict]:
     return mission, {k: v for k, v in metrics.items() if k not in WALL_CLOCK_KEYS}
 
 
-def test_faults_none_is_the_default_run_bit_for_bit():
-    default = GntSlamConfig(seed=3)
-    explicit = GntSlamConfig(seed=3)
-    explicit.sim.faults = fault_preset("none")
-    (m1, a), (m2, b) = run(default, "rooms", 80), run(explicit, "rooms", 80)
+def _pinned_cli_run(out: Path, *extra: str) -> dict:
+    """One `gnt-slam explore` subprocess, pinned to one core (gnt_slam/determinism.py): only a
+    pinned process repeats to the last bit (the test process keeps every core)."""
+    env = {k: v for k, v in os.environ.items() if k != "GNT_SLAM_ALL_CORES"}
+    cmd = [sys.executable, "-m", "gnt_slam.cli", "explore", "--world", "rooms", "--seed", "3",
+           "--max-steps", "80", "--out", str(out), *extra]
+    subprocess.run(cmd, check=True, env=env, capture_output=True)
+    metrics = json.loads((out / "metrics.json").read_text())
+    return {k: v for k, v in metrics.items() if k not in WALL_CLOCK_KEYS | {"faults"}}
+
+
+def test_faults_none_is_the_default_run_bit_for_bit(tmp_path):
+    a = _pinned_cli_run(tmp_path / "default")
+    b = _pinned_cli_run(tmp_path / "none", "--faults", "none")
     assert a == b
-    for key in ("T_world_robot", "T_odom_robot", "T_map_robot"):
-        np.testing.assert_array_equal(m1.recorder.array(key), m2.recorder.array(key))
+    for f in ("trajectory_gt.tum", "trajectory_odom.tum", "trajectory_est.tum"):
+        assert (tmp_path / "default" / f).read_bytes() == (tmp_path / "none" / f).read_bytes()
     # and a fault does change the run (the comparison above can fail)
     slipping = GntSlamConfig(seed=3)
     slipping.sim.faults.odometry.wheel_radius_error = 0.02
