@@ -14,11 +14,13 @@ error from 0.078 m to 0.055 m, and to 0.166 m with the bag's float32 ranges.)
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from gnt_slam.cli import main
 from gnt_slam.io.carmen import read_carmen
 from gnt_slam.io.rosbag_writer import BagFormat, write_bag
 
@@ -32,8 +34,13 @@ TOLERANCE = 0.10
 
 
 def _slam(tmp: Path, name: str, *source: str) -> dict:
+    """`gnt-slam slam` in a subprocess pinned to one core (gnt_slam/determinism.py): unpinned,
+    the SLAM's last bits vary from run to run, and on this log they move the result."""
     out = tmp / name
-    assert main(["slam", *source, "--relations", str(RELATIONS), "--out", str(out)]) == 0
+    env = {k: v for k, v in os.environ.items() if k != "GNT_SLAM_ALL_CORES"}
+    cmd = [sys.executable, "-m", "gnt_slam.cli", "slam", *source, "--relations", str(RELATIONS),
+           "--out", str(out)]
+    subprocess.run(cmd, check=True, env=env, capture_output=True)
     return json.loads((out / "relations.json").read_text())["slam"]
 
 
