@@ -9,11 +9,21 @@ out of one sweep:
 
 - ``seen_fraction``: the share of the swept samples the map has observed (map-aware
   primitives: at ``seen_fraction_primitive`` the leaf is primitive);
-- ``unseen_m2``: the unknown area the sweep covers that the robot can reach (the unknown cells
-  of its open component, OccupancyGrid.open_labels: passability), each sample weighted by the
-  area of its polar cell ``r dtheta dr`` -- the expected gain of chasing the gap (next-best-view
-  utility, Gonzalez-Banos & Latombe, IJRR 2002) and the test of a faux gap: a jagged wall,
-  clutter or a doubled wall hides almost nothing, whatever its depth jump looks like.
+- ``unseen_m2``: the unknown area the sweep covers that lies *behind the gap*, each sample
+  weighted by the area of its polar cell ``r dtheta dr`` -- the expected gain of chasing the
+  gap (next-best-view utility, Gonzalez-Banos & Latombe, IJRR 2002) and the test of a faux
+  gap: a jagged wall, clutter or a doubled wall hides almost nothing, whatever its depth jump
+  looks like.
+
+Behind the gap (:func:`space_behind`) means: unknown cells a robot body fits in
+(OccupancyGrid.open) whose unknown component, within the sensor's reach of the tangent point,
+borders the known free space along the gap's far beam -- where the robot's view continued
+past the occluding edge -- and that lie in the robot's own open component. Connectivity through
+unknown space alone is not enough: the unknown outside a building joins every unexplored
+doorway, so the outside of a wall would count as reachable from a faux gap on that wall
+(SLAM doubling it, a thick wall's hole) although no path within sensor range gets there.
+This is the frontier rule (Yamauchi 1997: unknown space is reached across a free/unknown
+boundary) applied at the gap.
 
 Sampling at half the grid resolution never skips a wall cell.
 """
@@ -24,9 +34,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 from gnt_slam.gaps.types import Side, TrackedGap
-from gnt_slam.planning.grid_changes import CellChanges, Footprint
+from gnt_slam.planning.grid_changes import BoxFootprint, CellChanges
 
 N_RAYS = 24
 SPAN_RAD = math.pi / 2
@@ -39,6 +50,82 @@ class HiddenRegion:
 
 
 NOTHING_HIDDEN = HiddenRegion(1.0, 0.0)
+_EIGHT = np.ones((3, 3), dtype=bool)
+
+
+@dataclass(frozen=True)
+class SpaceBehind:
+    """Unknown cells behind a gap (module docstring) in the window [lo, lo + mask.shape) of
+    grid cells, which may reach beyond the grid (there: unknown, open)."""
+
+    lo_rc: np.ndarray
+    mask: np.ndarray
+
+    @property
+    def hi_rc(self) -> np.ndarray:
+        return self.lo_rc + np.array(self.mask.shape)
+
+    def at(self, cells_rc: np.ndarray) -> np.ndarray:
+        """The mask at grid cells [row, col] (N, 2); False outside the window."""
+        rc = cells_rc - self.lo_rc
+        inside = ((rc >= 0) & (rc < self.mask.shape)).all(axis=1)
+        out = np.zeros(len(rc), dtype=bool)
+        out[inside] = self.mask[rc[inside, 0], rc[inside, 1]]
+        return out
+
+
+def _crop(layer: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill) -> np.ndarray:
+    """layer[lo:hi] with cells beyond the layer set to ``fill``."""
+    out = np.full(tuple(hi - lo), fill, dtype=layer.dtype)
+    a, b = np.maximum(lo, 0), np.minimum(hi, layer.shape)
+    if (b > a).all():
+        out[a[0] - lo[0]:b[0] - lo[0], a[1] - lo[1]:b[1] - lo[1]] = layer[a[0]:b[0], a[1]:b[1]]
+    return out
+
+
+def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: float
+                 ) -> SpaceBehind:
+    """The unknown space a gap can hide: open unknown cells in a window of half-side
+    ``r_max`` round its tangent point, in the components (8-neighbour) that touch known free
+    space along the gap's far beam -- the segment from the tangent point to ``far_xy``
+    (:func:`far_side`), widened by the lethal radius and two cells (the far beam passes a
+    beam spacing beside the tangent point; open cells keep the lethal radius from walls)."""
+    res = grid.resolution_m
+    n = int(math.ceil(r_max_m / res)) + 1
+    t_xy = np.asarray(tangent_xy, float).reshape(2)
+    centre = grid.world_to_cell(t_xy.reshape(1, 2))[0]
+    lo, hi = centre - n, centre + n + 1
+    unknown = _crop(grid.open & ~grid.known, lo, hi, True)
+    labels, _ = ndimage.label(unknown, structure=_EIGHT)
+    # the far beam in window cells (row = y, col = x), clipped to the window
+    a = centre - lo + 0.0
+    b = a + np.clip((np.asarray(far_xy, float)[::-1] - t_xy[::-1]) / res, -n, n)
+    k = (grid.lethal_m + 2.0 * res) / res
+    box_lo = np.maximum(np.floor(np.minimum(a, b) - k - 1).astype(int), 0)
+    box_hi = np.minimum(np.ceil(np.maximum(a, b) + k + 2).astype(int), labels.shape)
+    box = np.s_[box_lo[0]:box_hi[0], box_lo[1]:box_hi[1]]
+    free = _crop(grid.free, lo + box_lo - 1, lo + box_hi + 1, False)
+    touching = unknown[box] & ndimage.binary_dilation(free, _EIGHT)[1:-1, 1:-1]
+    cells = np.argwhere(touching) + box_lo
+    ab = b - a
+    t = np.clip(((cells - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    near = np.hypot(*(cells - (a + t[:, None] * ab)).T) <= k
+    seeds = np.unique(labels[cells[near, 0], cells[near, 1]])
+    mask = np.isin(labels, seeds) if seeds.size else np.zeros(labels.shape, dtype=bool)
+    return SpaceBehind(lo, mask)
+
+
+def far_side(tangent_xy: np.ndarray, from_xy: np.ndarray, r_max_m: float) -> np.ndarray:
+    """Where the far beam of a gap seen from ``from_xy`` ends at the latest: the line of
+    sight through the tangent point, at the sensor's range. (The far side of the depth jump
+    itself is the far beam's first hit, but its distance is the least stable number of a
+    gap; the free cells of the beam end at that hit anyway.)"""
+    t_xy = np.asarray(tangent_xy, float)
+    sight = t_xy - np.asarray(from_xy, float)[:2]
+    norm = float(np.hypot(*sight))
+    if norm < 1e-9 or norm >= r_max_m:
+        return t_xy
+    return t_xy + (r_max_m - norm) * sight / norm
 
 
 def hidden_region(
@@ -53,17 +140,21 @@ def hidden_region(
 ) -> HiddenRegion:
     """The region a gap seen from ``robot_xy`` hides (module docstring). With ``unseen_mask``
     (the grid's unknown cells the robot can reach, OccupancyGrid.unseen_reachable) only those
-    count as unseen area."""
-    return _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad, n_rays, unseen_mask)[0]
+    of them behind the gap (:func:`space_behind`) count as unseen area."""
+    behind = None
+    if unseen_mask is not None:
+        far_xy = far_side(tangent_xy, robot_xy, r_max_m)
+        behind = space_behind(grid, tangent_xy, far_xy, r_max_m)
+    return _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad, n_rays,
+                  unseen_mask, behind)
 
 
 def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=N_RAYS,
-           unseen_mask=None) -> tuple[HiddenRegion, np.ndarray]:
-    """:func:`hidden_region` and its footprint: the cells [row, col] it read, each ray up to
-    and including its first wall sample (what lies beyond cannot change the answer)."""
+           unseen_mask=None, behind: SpaceBehind | None = None) -> HiddenRegion:
+    """:func:`hidden_region` given the space behind the gap."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
-        return NOTHING_HIDDEN, np.zeros((0, 2), dtype=np.int64)
+        return NOTHING_HIDDEN
     turn = 1.0 if side == Side.L else -1.0
     angles = math.atan2(sight[1], sight[0]) + turn * span_rad * np.linspace(0.0, 1.0, n_rays)
     step_m = 0.5 * grid.resolution_m
@@ -78,18 +169,17 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
     reachable = np.ones(len(cells), dtype=bool)  # beyond the grid: unknown, open as far as known
     if unseen_mask is not None:
         reachable[inside] = unseen_mask[cells[inside, 0], cells[inside, 1]]
+    if behind is not None:
+        reachable &= behind.at(cells)
     reachable = reachable.reshape(points.shape[:2])
     known = state != -1
-    wall = state == 100
-    walls_before = np.cumsum(wall, axis=1)
-    region = walls_before == 0  # each ray up to its first wall sample
-    footprint = cells[(walls_before - wall == 0).ravel()]  # ... and that sample
+    region = np.cumsum(state == 100, axis=1) == 0  # each ray up to its first wall sample
     if not region.any():
-        return NOTHING_HIDDEN, footprint
+        return NOTHING_HIDDEN
     d_theta = span_rad / max(n_rays - 1, 1)
     area_m2 = radii[None, :] * d_theta * step_m * np.ones_like(state, dtype=float)
     unseen_m2 = float(area_m2[region & ~known & reachable].sum())
-    return HiddenRegion(float(known[region].mean()), unseen_m2), footprint
+    return HiddenRegion(float(known[region].mean()), unseen_m2)
 
 
 class HiddenRegionJudge:
@@ -99,15 +189,16 @@ class HiddenRegionJudge:
     robot's new keyframes, so a cached answer for a gap farther than two sensor ranges from the
     robot stays valid: the per-step cost follows the gaps near the robot, not every leaf of
     the tree. Nearer, the answer for the same sweep (a leaf judged from its last sighting:
-    the same tangent point and viewpoint) stays valid while none of the cells it read (its
-    footprint) changed in a later grid (``planning.grid_changes``): exactly the answer a
-    recomputation would give, at the cost of a look-up."""
+    the same tangent point and viewpoint) stays valid while no cell of the window it read
+    (its footprint: the tangent point +- r_max) changed in a later grid
+    (``planning.grid_changes``): exactly the answer a recomputation would give, at the cost
+    of a look-up."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float):
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion, Footprint, tuple]] = {}
+        self._cache: dict[tuple, tuple[int, HiddenRegion, BoxFootprint, tuple]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
 
@@ -118,9 +209,9 @@ class HiddenRegionJudge:
             self._epoch, self._cache = epoch, {}
         self._robot_xy = np.asarray(robot_xy, dtype=float)[:2]
         self._unseen = grid.unseen_reachable(grid.open_label_at(self._robot_xy))
-        # the layers a sweep reads, and what it reads outside the grid: unknown, reachable
+        # the layers a sweep reads, and what they read outside the grid: unknown, open
         self._changes.observe(grid.version, grid.origin_xy, grid.resolution_m,
-                              (grid.state, self._unseen), (-1, True))
+                              (grid.state, grid.open, self._unseen), (-1, True, True))
 
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
@@ -137,12 +228,15 @@ class HiddenRegionJudge:
             # the same sweep (a leaf judged from its last sighting) over unchanged cells
             if hit_inputs == inputs and not self._changed(grid, version, footprint):
                 return region
-        region, cells = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
-                               unseen_mask=self._unseen)
-        self._cache[key] = (grid.version, region, self._changes.footprint(cells), inputs)
+        far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
+        behind = space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
+        region = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
+                        unseen_mask=self._unseen, behind=behind)
+        self._cache[key] = (grid.version, region,
+                            self._changes.box(behind.lo_rc, behind.hi_rc), inputs)
         return region
 
-    def _changed(self, grid, version: int, footprint: Footprint) -> bool:
+    def _changed(self, grid, version: int, footprint: BoxFootprint) -> bool:
         """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid
         is not the one ``start_step`` saw)."""
         if self._changes.version != grid.version:

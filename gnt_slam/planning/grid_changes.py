@@ -86,13 +86,18 @@ class CellChanges:
         rc = np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
         return Footprint(rc.astype(np.int32))  # cached per sweep: half the memory of int64
 
-    def changed_since(self, version: int, footprint: Footprint) -> bool:
+    def box(self, lo_rc: np.ndarray, hi_rc: np.ndarray) -> BoxFootprint:
+        """The cells [lo, hi) (row, col) of the last observed grid, which may reach beyond
+        it, as a footprint for :meth:`changed_since`: a window a value read whole."""
+        return BoxFootprint(np.asarray(lo_rc, np.int64) + self._offset_rc,
+                            np.asarray(hi_rc, np.int64) + self._offset_rc)
+
+    def changed_since(self, version: int, footprint: Footprint | BoxFootprint) -> bool:
         """Whether a grid after ``version`` changed any cell of the footprint; cells outside
         the grid never changed (they read their fill throughout)."""
         if self._version is None or version < self._first_version:
             return True
-        flat = footprint.flat(self._offset_rc, self._changed_at.shape)
-        return bool(flat.size) and bool(self._changed_at.ravel()[flat].max() > version)
+        return footprint.last_change(self._changed_at, self._offset_rc) > version
 
 
 class Footprint:
@@ -113,3 +118,23 @@ class Footprint:
             self._flat = (rc[inside, 0] * w + rc[inside, 1]).astype(np.int32)
             self._layout = layout
         return self._flat
+
+    def last_change(self, changed_at: np.ndarray, offset_rc: np.ndarray) -> int:
+        """The last version that changed one of the cells (-1: none in the grid)."""
+        flat = self.flat(offset_rc, changed_at.shape)
+        return int(changed_at.ravel()[flat].max()) if flat.size else -1
+
+
+class BoxFootprint:
+    """A rectangle of global lattice cells [lo, hi): two corners, whatever its size."""
+
+    def __init__(self, lo_global_rc: np.ndarray, hi_global_rc: np.ndarray):
+        self.lo_global_rc = lo_global_rc
+        self.hi_global_rc = hi_global_rc
+
+    def last_change(self, changed_at: np.ndarray, offset_rc: np.ndarray) -> int:
+        lo = np.maximum(self.lo_global_rc - offset_rc, 0)
+        hi = np.minimum(self.hi_global_rc - offset_rc, changed_at.shape)
+        if (hi <= lo).any():
+            return -1
+        return int(changed_at[lo[0]:hi[0], lo[1]:hi[1]].max())

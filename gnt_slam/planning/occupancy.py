@@ -134,13 +134,17 @@ class OccupancyGrid:
         return self._lookup(self.clearance_m, points_xy, 0.0)
 
     @cached_property
+    def open(self) -> np.ndarray:
+        """Cells a robot body fits in, unknown cells counted as open: where the robot could go
+        if the unknown were free."""
+        return ~self.occupied & (self.clearance_m > self.lethal_m)
+
+    @cached_property
     def open_labels(self) -> np.ndarray:
-        """Connected components (8-neighbour) of the cells a robot body fits in, unknown cells
-        counted as open: where the robot could go if the unknown were free. Unseen space a
-        robot cannot get to or see into from such a place (the inside of a thick wall behind a
-        hole in its mapped surface) lies in no component of the robot's."""
-        open_ = ~self.occupied & (self.clearance_m > self.lethal_m)
-        labels, _ = ndimage.label(open_, structure=_EIGHT)
+        """Connected components (8-neighbour) of the open cells. Unseen space a robot cannot
+        get to or see into from such a place (the inside of a thick wall behind a hole in its
+        mapped surface) lies in no component of the robot's."""
+        labels, _ = ndimage.label(self.open, structure=_EIGHT)
         return labels
 
     def open_label_at(self, xy: np.ndarray) -> int:

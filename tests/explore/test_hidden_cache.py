@@ -17,13 +17,18 @@ def _gap(i, xy, side):
 
 
 def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
-    """A robot drives through two rooms joined by a doorway; the grid gains a keyframe per
-    step. Gaps near and far are judged every step from fixed sightings: every answer, cached
-    or not, equals a fresh sweep of that step's grid."""
+    """A robot drives through two rooms joined by a doorway, then down a long corridor; the
+    grid gains a keyframe per step. Gaps near and far are judged every step from fixed
+    sightings: every answer, cached or not, equals a fresh sweep of that step's grid, and the
+    gaps the robot has left behind are answered from the cache."""
     walls = np.vstack([box_segments(0, 0, 20, 8),
                        [[10, 0, 10, 3.5], [10, 4.5, 10, 8]],  # a wall with a doorway
-                       [[4, 2, 6, 2], [14, 6, 16, 6]]])  # clutter
-    poses = [(1.0 + 0.4 * k, 4.0 + 0.5 * np.sin(0.3 * k), 0.2 * k) for k in range(45)]
+                       [[4, 2, 6, 2], [14, 6, 16, 6]],  # clutter
+                       [[20, 3.5, 60, 3.5], [20, 4.5, 60, 4.5]]])  # a corridor from (20, 4)
+    walls = walls[~((walls[:, 0] == 20) & (walls[:, 2] == 20))]  # open the room's east wall
+    walls = np.vstack([walls, [[20, 0, 20, 3.5], [20, 4.5, 20, 8]]])
+    poses = ([(1.0 + 0.4 * k, 4.0 + 0.5 * np.sin(0.3 * k), 0.2 * k) for k in range(45)]
+             + [(19.0 + 0.8 * k, 4.0, 0.0) for k in range(40)])
     kfs = make_keyframes(walls, poses, n_beams=181, fov_rad=np.pi)
     builder = GridBuilder(PlanningConfig(), 8.0, 0.2)
     judge = HiddenRegionJudge(8.0, 0.25)
@@ -34,7 +39,6 @@ def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
     sweeps = []
     sweep = hidden._sweep
     monkeypatch.setattr(hidden, "_sweep", lambda *a, **kw: sweeps.append(1) or sweep(*a, **kw))
-    queries = 0
     for k in range(1, len(kfs) + 1):
         grid = builder.update(SimpleNamespace(keyframes=kfs[:k],
                                               stats=SimpleNamespace(map_rebuilds=0)))
@@ -44,9 +48,12 @@ def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
         for gap in gaps:
             for from_xy in sightings:
                 got = judge.region(grid, gap, from_xy)
-                queries += 1
-                fresh = sweep(grid, gap.mean_xy, from_xy, gap.side, 8.0,
-                              unseen_mask=unseen)[0]
+                fresh = sweep(grid, gap.mean_xy, from_xy, gap.side, 8.0, unseen_mask=unseen,
+                              behind=hidden.space_behind(grid, gap.mean_xy, hidden.far_side(
+                                  gap.mean_xy, from_xy, 8.0), 8.0))
                 far = np.hypot(*(gap.mean_xy - robot_xy)) > 16.0
                 assert far or got == fresh, (k, gap.id, from_xy)
-    assert len(sweeps) < 0.5 * queries  # most answers came from the cache
+        if k == len(kfs) - 20:
+            sweeps_before_last = len(sweeps)
+    # the last 20 steps, more than two sensor ranges down the corridor, sweep nothing
+    assert len(sweeps) == sweeps_before_last

@@ -16,10 +16,10 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
-def start_explore(out: Path, max_steps: int) -> subprocess.Popen:
+def start_explore(out: Path, max_steps: int, world: str = "paper_corridor") -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
         p for p in (str(REPO), os.environ.get("PYTHONPATH")) if p))
-    cmd = [sys.executable, "-m", "gnt_slam.cli", "explore", "--world", "paper_corridor",
+    cmd = [sys.executable, "-m", "gnt_slam.cli", "explore", "--world", world,
            "--max-steps", str(max_steps), "--gif", "--out", str(out)]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
@@ -43,7 +43,7 @@ def visible_folders(parent: Path) -> list[str]:
 @pytest.mark.slow
 def test_kill_during_the_run_leaves_no_run_folder(tmp_path):
     out = tmp_path / "run"
-    proc = start_explore(out, max_steps=5000)
+    proc = start_explore(out, max_steps=5000, world="office")  # a run of 20 s and more
     started = time.monotonic()
     kill_when(proc, lambda: time.monotonic() - started > 8.0)  # well into the run
     assert visible_folders(tmp_path) == []

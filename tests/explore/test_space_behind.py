@@ -1,0 +1,53 @@
+"""What a gap hides is the unknown space behind it, not the outside of the building.
+
+A corridor whose far end is still unexplored, with a doorway into an unseen room. Unknown
+space joins the outside of the building to the corridor's open end, so the outside of the
+seen wall counts as reachable unknown; a faux gap on that wall (SLAM doubling it) must still
+hide nothing, while the doorway's jamb hides the room.
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from gnt_slam.config import PlanningConfig
+from gnt_slam.explore.hidden import far_side, hidden_region, space_behind
+from gnt_slam.gaps.types import Side
+from gnt_slam.planning.occupancy import GridBuilder
+from tests.planning.conftest import make_keyframes
+
+WALLS = np.array([
+    [0, 2, 20, 2],  # corridor top, open at x = 20
+    [0, 0, 0, 2],  # the corridor's closed end
+    [0, 0, 8, 0], [9, 0, 20, 0],  # corridor bottom with a doorway at x 8-9
+    [6, 0, 6, -5], [6, -5, 12, -5], [12, -5, 12, 0],  # the room below the doorway
+], dtype=float)
+
+
+def _grid():
+    poses = [(1.0 + 0.5 * k, 1.0, 0.0) for k in range(10)]  # x 1 .. 5.5, facing +x
+    kfs = make_keyframes(WALLS, poses, n_beams=181, fov_rad=np.pi)
+    builder = GridBuilder(PlanningConfig(), 8.0, 0.2)
+    return builder.update(SimpleNamespace(keyframes=kfs, stats=SimpleNamespace(map_rebuilds=0)))
+
+
+def test_a_gap_on_a_seen_wall_hides_nothing_a_doorway_hides_the_room():
+    grid = _grid()
+    robot_xy = np.array([5.5, 1.0])
+    unseen = grid.unseen_reachable(grid.open_label_at(robot_xy))
+    # the premise: the outside below the wall is reachable unknown (through the open end)
+    below_wall = grid.world_to_cell(np.array([[4.0, -1.0]]))[0]
+    assert unseen[below_wall[0], below_wall[1]]
+
+    faux_xy = np.array([3.0, 0.0])  # a point of the seen bottom wall, the outside behind it
+    faux = hidden_region(grid, faux_xy, robot_xy, Side.L, 8.0, unseen_mask=unseen)
+    assert faux.unseen_m2 < 0.25  # ChaseConfig's min_hidden_area_m2: closed by the map
+    behind = space_behind(grid, faux_xy, far_side(faux_xy, robot_xy, 8.0), 8.0)
+    assert not behind.at(below_wall[None])[0]
+
+    jamb_xy = np.array([8.0, 0.0])  # the doorway's near jamb; the room lies below-left
+    jamb = hidden_region(grid, jamb_xy, robot_xy, Side.R, 8.0, unseen_mask=unseen)
+    assert jamb.unseen_m2 > 5.0  # most of the 6 x 5 m room is unseen
+    room_cell = grid.world_to_cell(np.array([[7.0, -3.0]]))[0]
+    far_xy = far_side(jamb_xy, robot_xy, 8.0)
+    assert space_behind(grid, jamb_xy, far_xy, 8.0).at(room_cell[None])[0]
