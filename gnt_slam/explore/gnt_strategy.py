@@ -4,16 +4,25 @@ One decision, beside the paper's loop:
 
 1. the tracker's events update the tree; leaves whose hidden region the map has seen, or that
    hide almost no unseen area, are closed by the map (``explore.hidden``);
-2. the chase in progress ends when its gap disappears (closed by the tree) or stops hiding an
-   open leaf, and fails when the navigator gives up, the chase times out, or the gap is still
-   there after looking round it ``max_pushes`` times (``explore.places`` remembers where);
+2. the chase in progress ends when its leaf is closed (its gap disappeared: closed by the
+   tree; or the map saw its hidden space), and fails when the navigator gives up, the chase
+   times out, or the gap is still there after looking round it ``max_pushes`` times
+   (``explore.places`` remembers where);
 3. the next leaf is chosen by the chase policy (``explore.chase``: utility, depth-first, tour,
    hysteresis), re-planned whenever the tree changes;
 4. with no leaf to chase, a reachable frontier of the map (space a missed gap event dropped)
    is visited; with none left, exploration is complete (``explore.completion``).
 
-The goal for a chased gap is a viewpoint just past its tangent point on the occluded side
-(L/R), at a clearance from the wall.
+With map-aware primitives every open leaf is a candidate, in sight or not. The paper's robot
+has no map: to reach a leaf hidden under a merged gap it chases that gap until it splits (as
+the classic tree here still does). Here the metric map knows where
+the leaf was last seen (Murphy & Newman's point: the incomplete map resolves what the tree
+alone cannot), so the robot drives to the leaf's own viewpoint; the merged gap it would chase
+may lie elsewhere entirely when the merge was missed (a leaf re-homed under the gap nearest in
+bearing, ``gnt.hiding``) and never split to show the leaf.
+
+The goal for a chased leaf is a viewpoint just past its tangent point on the occluded side
+(L/R), at a clearance from the wall: of the gap in sight, or of the leaf's last sighting.
 """
 
 from __future__ import annotations
@@ -33,7 +42,6 @@ from gnt_slam.explore.hidden import HiddenRegionJudge
 from gnt_slam.explore.places import PlaceMemory
 from gnt_slam.gaps.types import EventKind, Side, TrackedGap
 from gnt_slam.gnt import GapNavigationTree
-from gnt_slam.gnt.operations import leaves_of
 from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
@@ -64,7 +72,7 @@ def gap_viewpoint(
 
 @dataclass
 class Chase:
-    """The chase in progress: which gap, since when, and where its viewpoint sits."""
+    """The chase in progress: which leaf, since when, and where its viewpoint sits."""
 
     target: int | None = None
     start_step: int = 0
@@ -104,6 +112,7 @@ class GntStrategy:
         self._sighting_xy: dict[int, np.ndarray] = {}  # robot position when each gap was seen
         self._branch: set[int] = set()  # gaps descending from the chase in progress
         self._fallback_goal: np.ndarray | None = None
+        self._fallback_step = -(10**9)  # when the fallback last searched for a frontier
         self.frontier_fallback_steps = 0
         self.leaves_closed_by = {"map": 0, "tree": 0, "unresolved": 0}
 
@@ -162,25 +171,34 @@ class GntStrategy:
 
     # --- 2. the chase in progress ------------------------------------------------------------
 
+    def _anchor(self, leaf: int, gaps: dict[int, TrackedGap]) -> TrackedGap | None:
+        """The leaf's gap: in sight now, else as last seen."""
+        return gaps.get(leaf) or self.tree.last_seen(leaf)
+
     def _needs_chase(self, gap_id: int) -> bool:
-        """The gap is, or hides, a non-primitive leaf."""
-        pending = set(self.tree.non_primitive_leaves())
-        return gap_id in pending or bool(pending & nx.descendants(self.tree.graph, gap_id))
+        """The gap is, or (a merged gap in sight) hides, an open leaf."""
+        open_leaves = set(self.tree.open_leaves())
+        return gap_id in open_leaves or (gap_id in self.tree.graph and bool(
+            open_leaves & nx.descendants(self.tree.graph, gap_id)))
 
     def _give_up(self, gap: TrackedGap, why: str) -> None:
-        log.info("gap %s %s; its place is not chased again", self.chase.target, why)
+        log.info("leaf %s %s; its place is not chased again", self.chase.target, why)
         self.places.record_failure(gap.mean_xy)
         self.chase = Chase()
 
     def _end_finished_chase(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
-        gap = gaps.get(self.chase.target)
-        if gap is None or not self._needs_chase(self.chase.target):
+        target = self.chase.target
+        gap = self._anchor(target, gaps)
+        if gap is None or not self._needs_chase(target):
             self.chase = Chase()
         elif ctx.nav_status in _FAILED:
             self._give_up(gap, "unreachable")
         elif ctx.step - self.chase.start_step > self._timeout_steps:
             self._give_up(gap, "chased too long")
         elif ctx.nav_status == NavStatus.REACHED:
+            if target not in gaps:  # at the last sighting's viewpoint, the space still unseen
+                self._give_up(gap, "out of sight at its viewpoint")
+                return
             # the viewpoint is reached but the gap is still there: look further round it
             self.chase.pushes += 1
             if self.chase.goal_offset is not None:
@@ -190,8 +208,8 @@ class GntStrategy:
 
     # --- 3. the next leaf ----------------------------------------------------------------------
 
-    def _viewpoint(self, gap: TrackedGap, robot_xy: np.ndarray) -> np.ndarray:
-        return gap_viewpoint(gap, robot_xy, self._planning.viewpoint_offset_m, self._aside_m)
+    def _viewpoint(self, gap: TrackedGap, from_xy: np.ndarray) -> np.ndarray:
+        return gap_viewpoint(gap, from_xy, self._planning.viewpoint_offset_m, self._aside_m)
 
     def _choosable(self, gap: TrackedGap, robot_xy: np.ndarray) -> bool:
         """Not a target: an unpassable gap, one the robot stands at (it is crossing it), or a
@@ -199,49 +217,50 @@ class GntStrategy:
         far = float(np.hypot(*(gap.mean_xy - robot_xy))) >= self.config.min_target_distance_m
         return gap.passable and far and self.places.allows(gap.mean_xy)
 
+    def _targets(self) -> list[int]:
+        """Every open leaf (non-primitive or orphaned). The classic tree (no map-aware
+        primitives: the paper's robot, no map) chases only gaps in sight: the leaves, and the
+        merged gaps that hide leaves (chased until they split)."""
+        if self.config.map_aware_primitives:
+            return self.tree.open_leaves()
+        return [g for g in self.tree.visible_ids() if self._needs_chase(g)]
+
     def _candidates(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> list[Candidate]:
-        """Root children that are, or hide, open leaves; leaves first, as the paper chases
-        leaves and turns to a merged gap only when no leaf is left."""
+        """The targets at the viewpoint of their gap in sight or of their last sighting,
+        worth the unseen area they hide."""
         robot_xy = ctx.T_map_robot[:2]
-        tiers: tuple[list, list] = ([], [])
-        for gap_id in self.tree.visible_ids():
-            gap = gaps.get(gap_id)
-            if gap is None or not self._choosable(gap, robot_xy):
+        out = []
+        for leaf in self._targets():
+            gap = self._anchor(leaf, gaps)
+            from_xy = robot_xy if leaf in gaps else self._sighting_xy.get(leaf)
+            if gap is None or from_xy is None or not self._choosable(gap, robot_xy):
                 continue
-            if not any(not self.tree.graph.nodes[x]["primitive"]
-                       for x in leaves_of(self.tree.graph, gap_id)):
-                continue
-            goal_xy = self._viewpoint(gap, robot_xy)
-            region = self.judge.region(ctx.grid, gap, robot_xy)
-            tier = tiers[1] if self.tree.graph.out_degree(gap_id) else tiers[0]
-            tier.append(Candidate(gap_id, goal_xy, ctx.path_cost(goal_xy),
-                                  max(region.unseen_m2, self.config.chase.min_hidden_area_m2),
-                                  in_branch=gap_id in self._branch))
-        for tier in tiers:
-            if any(math.isfinite(c.cost_m) for c in tier):
-                return tier
-        return []
+            goal_xy = self._viewpoint(gap, from_xy)
+            region = self.judge.region(ctx.grid, gap, from_xy)
+            out.append(Candidate(leaf, goal_xy, ctx.path_cost(goal_xy),
+                                 max(region.unseen_m2, self.config.chase.min_hidden_area_m2),
+                                 in_branch=leaf in self._branch))
+        return out
 
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
         """A chase in progress is only replaced by a better leaf (the policy's hysteresis),
-        never dropped because its gap left the candidates for a step (crossed, or its path
+        never dropped because its leaf left the candidates for a step (crossed, or its path
         momentarily blocked): step 2 ends chases."""
-        best = self.policy.choose(self._candidates(ctx, gaps), self.chase.target,
-                                  ctx.T_map_robot[:2])
+        candidates = self._candidates(ctx, gaps)
+        best = self.policy.choose(candidates, self.chase.target, ctx.T_map_robot[:2])
         if best is None or best.gap_id == self.chase.target:
             return
-        self.chase = Chase(best.gap_id, ctx.step)
-        self.places.record_chase(gaps[best.gap_id].mean_xy)
+        anchor = self._anchor(best.gap_id, gaps)
+        self.chase = Chase(best.gap_id, ctx.step, goal_offset=best.goal_xy - anchor.mean_xy)
+        self.places.record_chase(anchor.mean_xy)
         if best.gap_id not in self._branch:
             self._branch = {best.gap_id}
 
-    def _chase_goal(self, gap: TrackedGap, robot_xy: np.ndarray) -> np.ndarray:
+    def _chase_goal(self, gaps: dict[int, TrackedGap]) -> np.ndarray:
         """The viewpoint is fixed relative to the tangent point when a chase starts (or is
         pushed further), so it follows the filtered gap but not the robot's own motion: near
         the corner the ray robot -> gap turns sideways and a re-derived viewpoint would swing."""
-        if self.chase.goal_offset is None:
-            self.chase.goal_offset = self._viewpoint(gap, robot_xy) - gap.mean_xy
-        return gap.mean_xy + self.chase.goal_offset
+        return self._anchor(self.chase.target, gaps).mean_xy + self.chase.goal_offset
 
     # --- 4. nothing to chase -----------------------------------------------------------------
 
@@ -251,11 +270,20 @@ class GntStrategy:
         (counted in ``frontier_fallback_steps``); with none left, exploration is complete."""
         if self.search is not None:
             self.search.note_status(ctx.nav_status, self._fallback_goal)
+            # a goal is kept until reached, failed or due for re-selection (explore_lite's
+            # fixed planning rate, as FrontierStrategy): no frontier search every step
+            due = ctx.step - self._fallback_step >= self.search.config.reselect_every_steps
+            if (self._fallback_goal is not None and not due
+                    and ctx.nav_status not in (NavStatus.REACHED, *_FAILED)):
+                self.frontier_fallback_steps += 1
+                return Decision(self._fallback_goal, target="frontier fallback")
             frontier = self.search.next_frontier(ctx)
+            self._fallback_step = ctx.step
             if frontier is not None:
                 self.frontier_fallback_steps += 1
                 self._fallback_goal = np.asarray(frontier.goal_xy, float)
                 return Decision(self._fallback_goal, target="frontier fallback")
+            self._fallback_goal = None
         self.leaves_closed_by["unresolved"] = (len(self.tree.non_primitive_leaves())
                                                + len(self.tree.orphans))
         # with the fallback, the map has the last word: no reachable frontier is left
@@ -274,6 +302,4 @@ class GntStrategy:
                 return Decision(None, target="waiting for gaps")
             return self._fallback(ctx)
         self._fallback_goal = None
-        gap = gaps[self.chase.target]
-        return Decision(self._chase_goal(gap, ctx.T_map_robot[:2]),
-                        target=f"gap {self.chase.target}")
+        return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")

@@ -7,8 +7,11 @@ that run ``r_max`` (what the robot would see from there) and stop at their first
 space behind other walls, never observable through this gap, does not count. Two numbers come
 out of one sweep:
 
-- ``seen_fraction``: the share of the swept samples the map has observed (map-aware
-  primitives: at ``seen_fraction_primitive`` the leaf is primitive);
+- ``seen_fraction``: the share of the swept area the map has observed, of the area that
+  could be seen through the gap (observed, or unknown behind the gap as below; unknown the
+  robot can never see from there -- a wall's inside, the outside through a hole -- does not
+  keep a leaf open) (map-aware primitives: at ``seen_fraction_primitive`` the leaf is
+  primitive);
 - ``unseen_m2``: the unknown area the sweep covers that lies *behind the gap*, each sample
   weighted by the area of its polar cell ``r dtheta dr`` -- the expected gain of chasing the
   gap (next-best-view utility, Gonzalez-Banos & Latombe, IJRR 2002) and the test of a faux
@@ -45,7 +48,7 @@ SPAN_RAD = math.pi / 2
 
 @dataclass(frozen=True)
 class HiddenRegion:
-    seen_fraction: float  # observed share of the swept region (1 when nothing is hidden)
+    seen_fraction: float  # observed share of the region's visible area (1: nothing hidden)
     unseen_m2: float  # unknown area in the swept region [m^2]
 
 
@@ -179,7 +182,10 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
     d_theta = span_rad / max(n_rays - 1, 1)
     area_m2 = radii[None, :] * d_theta * step_m * np.ones_like(state, dtype=float)
     unseen_m2 = float(area_m2[region & ~known & reachable].sum())
-    return HiddenRegion(float(known[region].mean()), unseen_m2)
+    seen_m2 = float(area_m2[region & known].sum())
+    if seen_m2 + unseen_m2 <= 0.0:
+        return NOTHING_HIDDEN
+    return HiddenRegion(seen_m2 / (seen_m2 + unseen_m2), unseen_m2)
 
 
 class HiddenRegionJudge:

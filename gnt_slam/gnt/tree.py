@@ -293,6 +293,14 @@ class GapNavigationTree(MissedMerges):
     def non_primitive_leaves(self) -> list[int]:
         return [n for n in leaves_of(self.graph, ROOT) if not self._primitive(n)]
 
+    def open_leaves(self) -> list[int]:
+        """What is left to explore: the non-primitive leaves and the orphans."""
+        return [*self.non_primitive_leaves(), *self.orphans]
+
+    def last_seen(self, gap_id: int) -> TrackedGap | None:
+        """The gap as the tracker last reported it (None if it never was)."""
+        return self._last_seen.get(gap_id, self.orphans.get(gap_id))
+
     def _primitive(self, node) -> bool:
         return bool(self.graph.nodes[node]["primitive"])
 

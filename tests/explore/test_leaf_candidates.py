@@ -1,0 +1,60 @@
+"""Every open leaf is a chase candidate, in sight or not, at the viewpoint of its own last
+sighting: a leaf hidden under a merged gap is reached on the map, not through the merged gap
+(which, after a missed merge, may lie anywhere)."""
+
+import numpy as np
+
+from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
+from gnt_slam.explore.base import DecisionContext
+from gnt_slam.explore.gnt_strategy import GntStrategy, gap_viewpoint
+from gnt_slam.planning.navigator import NavStatus
+from tests.gnt.conftest import ScriptedTracker
+from tests.planning.conftest import grid_from_state
+
+
+def _context(step, gaps, events=()):
+    grid = grid_from_state(np.full((200, 200), -1, dtype=np.int8))  # unseen 20 x 20 m
+    robot = np.array([10.0, 10.0, 0.0])
+    return DecisionContext(
+        step=step, T_map_robot=robot, grid=grid, nav_status=NavStatus.IDLE,
+        path_cost=lambda xy: float(np.hypot(*(np.asarray(xy) - robot[:2]))),
+        dist_field=lambda: None, is_blacklisted=lambda xy: False,
+        gaps=gaps, events=list(events))
+
+
+def _shift(gaps):
+    for g in gaps:  # the scripted gaps round the origin, moved round the robot at (10, 10)
+        g.mean_xy = g.mean_xy + 10.0
+    return gaps
+
+
+def test_leaves_under_a_merged_gap_are_candidates_at_their_last_sighting():
+    planning = PlanningConfig()
+    strategy = GntStrategy(GntConfig(), GapConfig(), planning, 0.2, FrontierConfig())
+    tracker = ScriptedTracker(list("LRL"))
+    strategy.tree.apply(0, [], [])
+    first = _shift(tracker.gaps())
+    strategy.tree.apply(1, [], first)
+    robot_xy = np.array([10.0, 10.0])
+    for g in first:
+        strategy._sighting_xy[g.id] = robot_xy.copy()
+    tracker.step = 2
+    merge = tracker.merge(1, 2)  # leaves 1 and 2 now hidden under the merged gap 4
+    now = _shift(tracker.gaps())
+    strategy.tree.apply(2, [merge], now)
+    assert set(strategy.tree.visible_ids()) == {3, 4}
+
+    ctx = _context(3, now, [merge])
+    strategy.judge.start_step(ctx.grid, robot_xy)
+    candidates = {c.gap_id: c for c in strategy._candidates(ctx, {g.id: g for g in now})}
+    assert set(candidates) == {1, 2, 3}  # the leaves, not the merged gap
+    last = strategy.tree.last_seen(1)
+    expected = gap_viewpoint(last, robot_xy, planning.viewpoint_offset_m, strategy._aside_m)
+    np.testing.assert_allclose(candidates[1].goal_xy, expected)
+
+    # chasing a hidden leaf drives to that viewpoint, fixed while the leaf is out of sight
+    strategy.chase.target = None
+    strategy._choose(ctx, {g.id: g for g in now})
+    target = strategy.chase.target
+    goal = strategy._chase_goal({g.id: g for g in now})
+    np.testing.assert_allclose(goal, candidates[target].goal_xy)
