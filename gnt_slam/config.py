@@ -254,6 +254,9 @@ class ChaseConfig(_Section):
     # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged
     # wall, clutter, a doubled wall); about the floor area of the robot's own footprint
     min_hidden_area_m2: float = Field(0.25, ge=0.0)
+    # a leaf hides only its occluder's shadow seen from where it was sighted (explore.hidden):
+    # unknown space in the open beside it is the frontier search's, not the leaf's
+    shadow: bool = True
 
 
 class GntConfig(_Section):

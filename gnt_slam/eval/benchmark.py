@@ -17,7 +17,9 @@ Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
 round covariance the paper argues against, in place of Gamma); ``no-utility`` and
 ``no-hysteresis`` turn off, ``depth-first`` and ``tour`` turn on, one rule of the chase policy
-(``gnt.chase``, :mod:`gnt_slam.explore.chase`).
+(``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
+what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
+:mod:`gnt_slam.explore.hidden`).
 
 Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
 ``figures/ate_<world>.png`` and ``benchmark.json`` (how many runs were executed, skipped, failed).
@@ -51,7 +53,7 @@ log = logging.getLogger(__name__)
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
 ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "tour",
-             "no-hysteresis")
+             "no-hysteresis", "no-shadow")
 ABLATED_STRATEGY = "gnt"
 
 
@@ -182,6 +184,8 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
         config.gnt.chase.tour = True
     elif spec.ablation == "no-hysteresis":
         config.gnt.chase.hysteresis = 0.0
+    elif spec.ablation == "no-shadow":
+        config.gnt.chase.shadow = False
     return config
 
 

@@ -16,7 +16,6 @@ the test honest on real maps:
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
 from gnt_slam.config import FrontierConfig
 from gnt_slam.explore.base import DecisionContext
@@ -27,10 +26,9 @@ from gnt_slam.planning.navigator import NavStatus
 class FrontierSearch:
     """next_frontier(ctx) -> the frontier to visit (explore_lite's choice), None = complete."""
 
-    def __init__(self, config: FrontierConfig, radius_m: float, min_unknown_m2: float = 0.0):
+    def __init__(self, config: FrontierConfig, radius_m: float):
         self.config = config
         self.radius_m = radius_m  # a frontier goal this close to a reached one is the same
-        self.min_unknown_m2 = min_unknown_m2  # GNT: a frontier must border this much unknown
         self.reached_xy: list[np.ndarray] = []
 
     def note_status(self, status: NavStatus, goal_xy: np.ndarray | None) -> None:
@@ -47,29 +45,7 @@ class FrontierSearch:
     def next_frontier(self, ctx: DecisionContext) -> Frontier | None:
         frontiers = find_frontiers(ctx.grid, ctx.dist_field(), self.config)
         frontiers = [r for f in frontiers if (r := f.retarget(self._reached, self.config))]
-        if self.min_unknown_m2 > 0.0:
-            frontiers = [f for f in frontiers
-                         if unknown_behind_m2(ctx.grid, f) >= self.min_unknown_m2]
         frontier = choose_frontier(frontiers, self.config, ctx.is_blacklisted)
         if frontier is None and frontiers and ctx.forgive_blacklist():
             frontier = choose_frontier(frontiers, self.config, ctx.is_blacklisted)
         return frontier
-
-
-PROBE_M = 1.0  # how far beyond a frontier its unknown space is measured
-
-
-def unknown_behind_m2(grid, frontier: Frontier) -> float:
-    """Reachable unknown area (OccupancyGrid.unseen_reachable) within PROBE_M of a frontier's
-    cells, in a local window: the inside of a thick wall showing through a gap in its surface
-    borders none of it, unexplored space beyond a doorway borders metres of it."""
-    res = grid.resolution_m
-    pad = int(np.ceil(PROBE_M / res))
-    rc = grid.world_to_cell(frontier.cells_xy)
-    lo = np.maximum(rc.min(axis=0) - pad, 0)
-    hi = np.minimum(rc.max(axis=0) + pad + 1, grid.shape)
-    window = np.ones(tuple(hi - lo), dtype=bool)
-    window[rc[:, 0] - lo[0], rc[:, 1] - lo[1]] = False
-    near = ndimage.distance_transform_edt(window) * res <= PROBE_M
-    unseen = grid.unseen_reachable(grid.open_label_at(frontier.goal_xy))
-    return float(np.count_nonzero(near & unseen[lo[0]:hi[0], lo[1]:hi[1]])) * res * res

@@ -97,13 +97,13 @@ class GntStrategy:
     ):
         self.config = gnt_config
         self.tree = GapNavigationTree(gnt_config)
-        self.judge = HiddenRegionJudge(gap_config.r_max_m, gnt_config.chase.min_hidden_area_m2)
+        self.judge = HiddenRegionJudge(gap_config.r_max_m, gnt_config.chase.min_hidden_area_m2,
+                                       gnt_config.chase.shadow)
         self.policy = ChasePolicy(gnt_config.chase, planning.viewpoint_offset_m)
         self.places = PlaceMemory(planning.blacklist_radius_m, gnt_config.max_chases_per_place)
-        # the fallback's frontiers must hide space as the tree's leaves must (a faux frontier:
-        # the inside of a wall) -- None: the pure tree
-        self.search = (FrontierSearch(frontier_config, planning.blacklist_radius_m,
-                                      gnt_config.chase.min_hidden_area_m2)
+        # the fallback is frontier exploration's own search, so both strategies end by the
+        # same completion test -- None: the pure tree
+        self.search = (FrontierSearch(frontier_config, planning.blacklist_radius_m)
                        if frontier_config is not None else None)
         self.chase = Chase()
         self._planning = planning

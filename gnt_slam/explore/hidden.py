@@ -4,8 +4,15 @@ The hidden region of a gap is the wedge with its apex at the tangent point, from
 sight carried on past it to that line turned by ``span_rad`` towards the occluded side (as
 :func:`gnt_slam.gnt.wedge.occluded_wedge_points`). It is swept by rays from the tangent point
 that run ``r_max`` (what the robot would see from there) and stop at their first wall cell, so
-space behind other walls, never observable through this gap, does not count. Two numbers come
-out of one sweep:
+space behind other walls, never observable through this gap, does not count. Of the wedge
+only the occluder's *shadow* counts (:func:`in_shadow`): the part a robot at the sighting
+position cannot see for a wall of the map -- the hidden region of a gap is what its occluder
+hides (Tovar, Murrieta-Cid & LaValle, "Distance-optimal navigation in an unknown environment
+without sensing distances", IEEE T-RO 2007). Unknown space in the open beside a chair leg is
+merely out of range or not yet looked at, and is the frontier search's business, not the
+leaf's: without the shadow a chair leg's 90 degree wedge claims a room's worth of unexplored
+floor and a cluttered building keeps a hundred leaves open. Two numbers come out of one
+sweep:
 
 - ``seen_fraction``: the share of the swept area the map has observed, of the area that
   could be seen through the gap (observed, or unknown behind the gap as below; unknown the
@@ -140,20 +147,49 @@ def hidden_region(
     span_rad: float = SPAN_RAD,
     n_rays: int = N_RAYS,
     unseen_mask: np.ndarray | None = None,
+    shadow: bool = True,
 ) -> HiddenRegion:
-    """The region a gap seen from ``robot_xy`` hides (module docstring). With ``unseen_mask``
-    (the grid's unknown cells the robot can reach, OccupancyGrid.unseen_reachable) only those
-    of them behind the gap (:func:`space_behind`) count as unseen area."""
+    """The region a gap seen from ``robot_xy`` hides (module docstring): with ``shadow``
+    only the part of the wedge in its occluder's shadow (:func:`in_shadow`). With
+    ``unseen_mask`` (the grid's unknown cells the robot can reach,
+    OccupancyGrid.unseen_reachable) only those of them behind the gap (:func:`space_behind`)
+    count as unseen area."""
     behind = None
     if unseen_mask is not None:
         far_xy = far_side(tangent_xy, robot_xy, r_max_m)
         behind = space_behind(grid, tangent_xy, far_xy, r_max_m)
     return _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad, n_rays,
-                  unseen_mask, behind)
+                  unseen_mask, behind, shadow)
+
+
+def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) -> np.ndarray:
+    """Bool (N,): the points a robot at ``from_xy`` cannot see for a wall of the grid: the
+    ray to the point meets an occupied cell more than a cell before it. Rays are marched
+    (half-cell steps) along angular bins a cell wide at ``r_max``, one ray per bin the points
+    fall in."""
+    res = grid.resolution_m
+    rel = np.asarray(points_xy, float).reshape(-1, 2) - np.asarray(from_xy, float)[:2]
+    if len(rel) == 0:
+        return np.zeros(0, dtype=bool)
+    dist_m = np.hypot(rel[:, 0], rel[:, 1])
+    n_bins = max(8, int(math.ceil(2.0 * math.pi * r_max_m / res)))
+    bins = np.floor((np.arctan2(rel[:, 1], rel[:, 0]) + math.pi) / (2.0 * math.pi) * n_bins)
+    bins, inverse = np.unique(bins.astype(np.int64) % n_bins, return_inverse=True)
+    reach_m = np.zeros(len(bins))
+    np.maximum.at(reach_m, inverse, dist_m)
+    theta = (bins + 0.5) / n_bins * 2.0 * math.pi - math.pi
+    radii = np.arange(2.0 * res, reach_m.max() + res, 0.5 * res)
+    dirs = np.column_stack([np.cos(theta), np.sin(theta)])
+    ray_xy = np.asarray(from_xy, float)[:2] + radii[None, :, None] * dirs[:, None, :]
+    wall = grid.occupied_mask(ray_xy.reshape(-1, 2)).reshape(len(bins), -1)
+    wall &= radii[None, :] <= reach_m[:, None]
+    first_m = np.where(wall.any(axis=1), radii[wall.argmax(axis=1)], np.inf)
+    return dist_m > first_m[inverse] + res
 
 
 def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=N_RAYS,
-           unseen_mask=None, behind: SpaceBehind | None = None) -> HiddenRegion:
+           unseen_mask=None, behind: SpaceBehind | None = None,
+           shadow: bool = True) -> HiddenRegion:
     """:func:`hidden_region` given the space behind the gap."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
@@ -177,6 +213,11 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
     reachable = reachable.reshape(points.shape[:2])
     known = state != -1
     region = np.cumsum(state == 100, axis=1) == 0  # each ray up to its first wall sample
+    if shadow and region.any():  # ... and in the occluder's shadow, seen from the sighting
+        dark = np.zeros(region.shape, dtype=bool)
+        dark[region] = in_shadow(grid, robot_xy, points[region],
+                                 r_max_m + float(np.hypot(*sight)))
+        region &= dark
     if not region.any():
         return NOTHING_HIDDEN
     d_theta = span_rad / max(n_rays - 1, 1)
@@ -200,9 +241,10 @@ class HiddenRegionJudge:
     (``planning.grid_changes``): exactly the answer a recomputation would give, at the cost
     of a look-up."""
 
-    def __init__(self, r_max_m: float, min_hidden_area_m2: float):
+    def __init__(self, r_max_m: float, min_hidden_area_m2: float, shadow: bool = True):
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
+        self.shadow = shadow  # only the occluder's shadow counts (in_shadow)
         self._epoch = None
         self._cache: dict[tuple, tuple[int, HiddenRegion, BoxFootprint, tuple]] = {}
         self._robot_xy = np.zeros(2)
@@ -237,7 +279,7 @@ class HiddenRegionJudge:
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
         behind = space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
         region = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
-                        unseen_mask=self._unseen, behind=behind)
+                        unseen_mask=self._unseen, behind=behind, shadow=self.shadow)
         self._cache[key] = (grid.version, region,
                             self._changes.box(behind.lo_rc, behind.hi_rc), inputs)
         return region

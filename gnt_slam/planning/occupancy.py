@@ -118,6 +118,10 @@ class OccupancyGrid:
         out[inside] = layer[cells[inside, 0], cells[inside, 1]]
         return out
 
+    def occupied_mask(self, points_xy: np.ndarray) -> np.ndarray:
+        """Bool (N,): the points fall in occupied cells (False outside the grid)."""
+        return self._lookup(self.occupied, points_xy, False)
+
     def known_mask(self, points_xy: np.ndarray) -> np.ndarray:
         """True where the point's cell has been observed (free or occupied)."""
         return self._lookup(self.known, points_xy, False)

@@ -11,10 +11,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from gnt_slam.config import PlanningConfig
-from gnt_slam.explore.hidden import far_side, hidden_region, space_behind
+from gnt_slam.explore.hidden import far_side, hidden_region, in_shadow, space_behind
 from gnt_slam.gaps.types import Side
 from gnt_slam.planning.occupancy import GridBuilder
-from tests.planning.conftest import make_keyframes
+from tests.planning.conftest import grid_from_state, make_keyframes
 
 WALLS = np.array([
     [0, 2, 20, 2],  # corridor top, open at x = 20
@@ -51,3 +51,26 @@ def test_a_gap_on_a_seen_wall_hides_nothing_a_doorway_hides_the_room():
     room_cell = grid.world_to_cell(np.array([[7.0, -3.0]]))[0]
     far_xy = far_side(jamb_xy, robot_xy, 8.0)
     assert space_behind(grid, jamb_xy, far_xy, 8.0).at(room_cell[None])[0]
+
+
+def test_a_gap_hides_the_shadow_of_its_occluder_not_space_out_of_range():
+    """A post (0.3 m square) in unknown space, seen from 3 m: behind it lies its shadow;
+    beside it the unknown is merely unobserved (out of range, not behind anything)."""
+    state = np.full((100, 100), -1, dtype=np.int8)  # 10 x 10 m, 0.1 m cells, unknown
+    state[48:51, 48:51] = 100  # the post round (4.95, 4.95)
+    grid = grid_from_state(state)
+    robot_xy = np.array([2.0, 4.95])
+    points = np.array([[7.0, 4.95], [9.0, 4.9], [7.0, 8.0], [4.0, 4.95]])
+    np.testing.assert_array_equal(in_shadow(grid, robot_xy, points, 8.0),
+                                  [True, True, False, False])
+    # the post's upper corner, the occluded side anticlockwise (L): only its narrow shadow
+    # counts, not the quarter-disc of unknown the wedge sweeps
+    corner_xy = np.array([4.95, 5.1])
+    region = hidden_region(grid, corner_xy, robot_xy, Side.L, 8.0)
+    assert region.unseen_m2 < 0.5 * hidden_region(grid, corner_xy, robot_xy, Side.L, 8.0,
+                                                  shadow=False).unseen_m2
+
+
+def test_no_points_are_in_no_shadow():
+    grid = grid_from_state(np.full((10, 10), -1, dtype=np.int8))
+    assert in_shadow(grid, np.zeros(2), np.zeros((0, 2)), 8.0).shape == (0,)
