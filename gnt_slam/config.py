@@ -244,11 +244,12 @@ class GapConfig(_Section):
 class ChaseConfig(_Section):
     """Which open leaf to chase (gnt_slam/explore/chase.py); each rule is an ablation."""
 
-    # defaults from the ablation study of the session note (issue 12): utility on, depth-first
-    # and tour off drove the shortest paths to 95 % (median over 7 worlds, one seed)
+    # defaults from the ablation study of the session notes (issue 12): with the tour the
+    # median GNT/frontier path to 95 % was 0.898 against 0.920 without (111 runs: 37 worlds x
+    # 3 seeds), and shorter in two earlier studies too; depth-first and no hysteresis were worse
     utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
     depth_first: bool = False  # finish the leaves descending from the chase in progress first
-    tour: bool = False  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
+    tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
     tour_candidates: int = Field(8, ge=2)  # leaves in the tour
     hysteresis: float = Field(0.5, ge=0.0)  # switch chase only for a (1 + this)x better score
     # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged

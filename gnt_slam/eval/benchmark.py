@@ -15,8 +15,8 @@ benchmark with faults its own ``--out``, since the run folders do not name the p
 
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
-round covariance the paper argues against, in place of Gamma); ``no-utility`` and
-``no-hysteresis`` turn off, ``depth-first`` and ``tour`` turn on, one rule of the chase policy
+round covariance the paper argues against, in place of Gamma); ``no-utility``, ``no-tour`` and
+``no-hysteresis`` turn off, ``depth-first`` turns on, one rule of the chase policy
 (``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
 what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
 :mod:`gnt_slam.explore.hidden`).
@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
-ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "tour",
+ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "no-tour",
              "no-hysteresis", "no-shadow")
 ABLATED_STRATEGY = "gnt"
 
@@ -180,8 +180,8 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
         config.gnt.chase.utility = False
     elif spec.ablation == "depth-first":
         config.gnt.chase.depth_first = True
-    elif spec.ablation == "tour":
-        config.gnt.chase.tour = True
+    elif spec.ablation == "no-tour":
+        config.gnt.chase.tour = False
     elif spec.ablation == "no-hysteresis":
         config.gnt.chase.hysteresis = 0.0
     elif spec.ablation == "no-shadow":
