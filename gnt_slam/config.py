@@ -22,6 +22,7 @@ from gnt_slam.config_faults import (  # noqa: F401  (re-exported: one configurat
     OdometryFaultsConfig,
     fault_preset,
 )
+from gnt_slam.config_gnt import ChaseConfig, GntConfig  # noqa: F401  (re-exported)
 from gnt_slam.config_section import Section as _Section
 from gnt_slam.errors import ConfigError
 
@@ -239,40 +240,6 @@ class GapConfig(_Section):
     hole_fill_bins: int = Field(2, ge=0)  # empty runs of rho this short between hits are filled
     hole_max_chord_m: float = Field(0.25, ge=0.0)  # ... or runs whose bounding points are closer
     continuity_radius_m: float = Field(0.15, gt=0.0)  # a jump bridged by map points is no gap
-
-
-class ChaseConfig(_Section):
-    """Which open leaf to chase (gnt_slam/explore/chase.py); each rule is an ablation."""
-
-    # defaults from the ablation study of the session notes (issue 12): with the tour the
-    # median GNT/frontier path to 95 % was 0.898 against 0.920 without (111 runs: 37 worlds x
-    # 3 seeds), and shorter in two earlier studies too; depth-first and no hysteresis were worse
-    utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
-    depth_first: bool = False  # finish the leaves descending from the chase in progress first
-    tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
-    tour_candidates: int = Field(8, ge=2)  # leaves in the tour
-    hysteresis: float = Field(0.5, ge=0.0)  # switch chase only for a (1 + this)x better score
-    # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged
-    # wall, clutter, a doubled wall); about the floor area of the robot's own footprint
-    min_hidden_area_m2: float = Field(0.25, ge=0.0)
-    # a leaf hides only its occluder's shadow seen from where it was sighted (explore.hidden):
-    # unknown space in the open beside it is the frontier search's, not the leaf's
-    shadow: bool = True
-
-
-class GntConfig(_Section):
-    """Gap Navigation Tree (paper section III) and map-aware primitives."""
-
-    map_aware_primitives: bool = True  # relabel a leaf primitive once the map saw its hidden space
-    seen_fraction_primitive: float = Field(0.9, gt=0.0, le=1.0)  # seen share of the wedge
-    warmup_steps: int = Field(5, ge=0)  # is_complete() False before this many applies
-    frontier_fallback: bool = True  # when the tree has no target, visit any frontier left
-    chase_timeout_s: float = Field(60.0, gt=0.0)  # a chase that lasts longer has failed
-    max_pushes: int = Field(3, ge=0)  # viewpoint moved further round a gap that stays, at most
-    push_factor: float = Field(1.5, gt=1.0)  # each push moves it this much further out
-    min_target_distance_m: float = Field(0.5, ge=0.0)  # a gap this close is being crossed
-    max_chases_per_place: int = Field(4, ge=1)  # chases started within blacklist_radius_m
-    chase: ChaseConfig = ChaseConfig()
 
 
 class PlanningConfig(_Section):

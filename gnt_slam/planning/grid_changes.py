@@ -79,13 +79,6 @@ class CellChanges:
         """The last grid version observed (None before the first)."""
         return self._version
 
-    def footprint(self, cells_rc: np.ndarray) -> Footprint:
-        """The cells [row, col] of the last observed grid as a footprint for
-        :meth:`changed_since` (global lattice cells; a repeated cell costs a repeated look-up,
-        less than making them unique)."""
-        rc = np.asarray(cells_rc, dtype=np.int64).reshape(-1, 2) + self._offset_rc
-        return Footprint(rc.astype(np.int32))  # cached per sweep: half the memory of int64
-
     def box(self, lo_rc: np.ndarray, hi_rc: np.ndarray) -> BoxFootprint:
         """The cells [lo, hi) (row, col) of the last observed grid, which may reach beyond
         it, as a footprint for :meth:`changed_since`: a window a value read whole."""
