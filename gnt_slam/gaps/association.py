@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-from scipy.stats import chi2
+
+from gnt_slam.chi2 import chi2_ppf
 
 _INFEASIBLE = 1e12  # cost of a pair outside the gate in the assignment problem
 
@@ -29,7 +30,7 @@ class Gates:
 
     @classmethod
     def from_probabilities(cls, gate_probability: float, loose_probability: float) -> Gates:
-        return cls(float(chi2.ppf(gate_probability, 2)), float(chi2.ppf(loose_probability, 2)))
+        return cls(chi2_ppf(gate_probability, 2), chi2_ppf(loose_probability, 2))
 
 
 def mahalanobis_sq(

@@ -32,8 +32,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import chi2
 
+from gnt_slam.chi2 import chi2_ppf
 from gnt_slam.config import LoopClosureConfig
 from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.slam.icp import overlap_fraction
@@ -79,7 +79,7 @@ class ConsistencyFilter:
 
     def __init__(self, config: LoopClosureConfig):
         self.config = config
-        self.gate = float(chi2.ppf(config.consistency_probability, df=3))
+        self.gate = chi2_ppf(config.consistency_probability, 3)
         self.pending: list[Closure] = []
         self.accepted: list[Closure] = []
 

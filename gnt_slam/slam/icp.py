@@ -51,18 +51,19 @@ class IcpResult:
 
 
 def planar_normals(points_xy: np.ndarray, k: int = 10) -> np.ndarray:
-    """(N, 2) unit normals from the PCA of the k nearest neighbours (smallest eigenvector)."""
+    """(N, 2) unit normals from the PCA of the k nearest neighbours: open3d's kd-tree
+    covariances C, then the normal of the 2x2 block in closed form. The principal axis of
+    [[a, b], [b, c]] is at phi = atan2(2 b, a - c) / 2, and the normal is perpendicular to it,
+    (-sin phi, cos phi)."""
     points_xy = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     n = len(points_xy)
     if n < 3:
         return np.tile([1.0, 0.0], (n, 1))
-    k = min(k, n)
-    _, idx = cKDTree(points_xy).query(points_xy, k=k)
-    neigh = points_xy[idx]  # (N, k, 2)
-    centred = neigh - neigh.mean(axis=1, keepdims=True)
-    scatter = np.einsum("nki,nkj->nij", centred, centred)  # C = sum (q - mu)(q - mu)^T
-    _, eigvec = np.linalg.eigh(scatter)  # ascending eigenvalues
-    return eigvec[:, :, 0]
+    cloud = to_o3d(points_xy)
+    cloud.estimate_covariances(o3d.geometry.KDTreeSearchParamKNN(min(k, n)))
+    C = np.asarray(cloud.covariances)  # (N, 3, 3); the z row and column are 0
+    phi = 0.5 * np.arctan2(2.0 * C[:, 0, 1], C[:, 0, 0] - C[:, 1, 1])
+    return np.column_stack([-np.sin(phi), np.cos(phi)])
 
 
 def _cloud_with_normals(points_xy: np.ndarray, normals_xy: np.ndarray) -> o3d.geometry.PointCloud:

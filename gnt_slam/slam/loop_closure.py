@@ -32,6 +32,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
+from functools import cached_property
 
 import numpy as np
 
@@ -39,7 +40,7 @@ from gnt_slam.config import IcpConfig, LoopClosureConfig
 from gnt_slam.geometry import between, wrap_angle
 from gnt_slam.slam.consistency import Closure, ConsistencyFilter
 from gnt_slam.slam.correlative import LikelihoodGrid, match
-from gnt_slam.slam.icp import IcpResult, overlap_fraction, register_planar
+from gnt_slam.slam.icp import IcpResult, overlap_fraction, planar_normals, register_planar
 from gnt_slam.slam.point_map import voxel_downsample
 from gnt_slam.slam.scan_context import PlaceIndex, PlaceMatch
 
@@ -57,6 +58,20 @@ class LoopVerdict(StrEnum):
     DEGENERATE = "degenerate"  # a direction unobservable (symmetric corridor): never trusted
     AMBIGUOUS = "ambiguous"  # a second, distinct correlative peak nearly as good
     OUTSIDE_WINDOW = "outside_window"  # the correction is larger than the drift could be
+
+
+@dataclass
+class _TargetSubmap:
+    """A candidate keyframe's submap (its frame): the correlative grid, the points, and their
+    in-plane normals, computed only for candidates that reach ICP."""
+
+    grid: LikelihoodGrid
+    points_xy: np.ndarray
+    normal_neighbours: int
+
+    @cached_property
+    def normals_xy(self) -> np.ndarray:
+        return planar_normals(self.points_xy, self.normal_neighbours)
 
 
 @dataclass
@@ -87,7 +102,7 @@ class LoopCloser:
                                  config.descriptor_radius_m)
         self.consistency = ConsistencyFilter(config)
         self.checks: list[LoopCheck] = []
-        self._grids: OrderedDict[int, tuple[LikelihoodGrid, np.ndarray]] = OrderedDict()
+        self._grids: OrderedDict[int, _TargetSubmap] = OrderedDict()
 
     # --- 1. describe ---------------------------------------------------------------------
     def describe(self, j: int, submap: SubmapFn) -> np.ndarray:
@@ -155,7 +170,8 @@ class LoopCloser:
         """Correlative search then ICP of keyframe j's points on the submap of i; the
         correction of the estimate must stay within ``radius_m`` (the drift window)."""
         cfg = self.config
-        grid, target_xy = self._grid(i, submap)
+        target = self._grid(i, submap)
+        grid, target_xy = target.grid, target.points_xy
         query_xy = voxel_downsample(points_j_xy, cfg.csm_query_voxel_m)
         step = max(1, int(np.ceil(len(query_xy) / cfg.csm_max_points)))
         query_xy = query_xy[::step]
@@ -181,7 +197,7 @@ class LoopCloser:
         result = register_planar(
             points_j_xy, target_xy, best.T_target_source,
             cfg.correspondence_m * 0.5 ** np.arange(cfg.icp_stages), ic.max_iterations,
-            normal_neighbours=ic.normal_neighbours, sigma_floor_m=ic.sigma_floor_m,
+            target_normals_xy=target.normals_xy, sigma_floor_m=ic.sigma_floor_m,
             covariance_inflation=ic.covariance_inflation,
             degeneracy_eigenvalue=ic.degeneracy_eigenvalue,
             degenerate_sigma_m=ic.degenerate_sigma_m)
@@ -215,7 +231,7 @@ class LoopCloser:
         self.checks.append(check)
         return check
 
-    def _grid(self, i: int, submap: SubmapFn) -> tuple[LikelihoodGrid, np.ndarray]:
+    def _grid(self, i: int, submap: SubmapFn) -> _TargetSubmap:
         if i in self._grids:
             self._grids.move_to_end(i)
             return self._grids[i]
@@ -227,7 +243,7 @@ class LoopCloser:
             pts = np.zeros((1, 2))
         grid = LikelihoodGrid.from_points(pts, cfg.csm_resolution_m, cfg.csm_sigma_m,
                                           cfg.csm_coarse_cells, cfg.csm_window_xy_m)
-        self._grids[i] = (grid, pts)
+        self._grids[i] = _TargetSubmap(grid, pts, self.icp.normal_neighbours)
         if len(self._grids) > _GRID_CACHE_SIZE:
             self._grids.popitem(last=False)
         return self._grids[i]

@@ -2,7 +2,9 @@
 
 Between loop closures the map grows incrementally (the new keyframe's points are appended and the
 whole cloud is re-voxelised every few keyframes); after a loop closure it is rebuilt from the
-corrected poses in one vectorised transform of all keyframe points.
+corrected poses in one vectorised transform of all keyframe points. The rebuild is lazy: it runs
+when the map is next read, so a log with a hundred closures and no reader in between (offline
+SLAM) pays for one rebuild, and an explorer, which reads the map every step, for each.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ class KeyframeMap:
         self._map_chunks: list[np.ndarray] = []  # map-frame points not yet merged
         self._merged = np.zeros((0, 2))
         self._point_map = PointMap(np.zeros((0, 2)))
+        self._pending_poses: np.ndarray | None = None  # poses of a rebuild not yet done
         self._dirty = False
         self.version = 0
         self.rebuilds = 0
@@ -46,15 +49,25 @@ class KeyframeMap:
         """Append one keyframe's robot-frame points (already voxelised by the caller)."""
         pts = np.asarray(points_robot_xy, float).reshape(-1, 2)
         self._points_robot.append(pts)
-        self._map_chunks.append(transform_points(T_map_robot, pts))
-        if len(self._points_robot) % self.revoxelise_every == 0:
-            self._merge()
+        if self._pending_poses is not None:  # the rebuild will place it with the others
+            self._pending_poses = np.vstack([self._pending_poses, T_map_robot])
+        else:
+            self._map_chunks.append(transform_points(T_map_robot, pts))
+            if len(self._points_robot) % self.revoxelise_every == 0:
+                self._merge()
         self._dirty = True
         self.version += 1
 
     def rebuild(self, poses_map_robot: np.ndarray) -> None:
-        """Full rebuild from corrected poses (n_keyframes, 3), e.g. after a loop closure."""
-        poses_map_robot = np.asarray(poses_map_robot, float).reshape(-1, 3)
+        """Rebuild from corrected poses (n_keyframes, 3), e.g. after a loop closure, when the
+        map is next read."""
+        self._pending_poses = np.asarray(poses_map_robot, float).reshape(-1, 3).copy()
+        self._dirty = True
+        self.version += 1
+        self.rebuilds += 1
+
+    def _rebuild_now(self) -> None:
+        poses_map_robot, self._pending_poses = self._pending_poses, None
         if len(self._points_robot) == 0:
             return
         counts = np.array([len(p) for p in self._points_robot])
@@ -63,9 +76,6 @@ class KeyframeMap:
         self._merged = voxel_downsample(transform_many(poses_map_robot, pts, owner),
                                         self.voxel_size_m)
         self._map_chunks = []
-        self._dirty = True
-        self.version += 1
-        self.rebuilds += 1
 
     def _merge(self) -> None:
         if not self._map_chunks:
@@ -76,6 +86,8 @@ class KeyframeMap:
 
     @property
     def point_map(self) -> PointMap:
+        if self._pending_poses is not None:
+            self._rebuild_now()
         if self._dirty:
             pts = np.concatenate([self._merged, *self._map_chunks]) if self._map_chunks \
                 else self._merged

@@ -16,12 +16,12 @@ odometry's on every real log, so this slightly over-estimates s, the safe side.
 from __future__ import annotations
 
 import numpy as np
-from scipy.stats import chi2
 
+from gnt_slam.chi2 import chi2_ppf
 from gnt_slam.config import OdometryConfig
 from gnt_slam.geometry import between, wrap_angle
 
-_MEDIAN_CHI2_3 = float(chi2.ppf(0.5, df=3))
+_MEDIAN_CHI2_3 = chi2_ppf(0.5, 3)
 
 
 def _rot_trans_rot(T_i_j: np.ndarray) -> np.ndarray:

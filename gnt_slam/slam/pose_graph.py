@@ -27,7 +27,8 @@ import logging
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import X
-from scipy.stats import chi2
+
+from gnt_slam.chi2 import chi2_ppf
 
 log = logging.getLogger(__name__)
 
@@ -125,7 +126,7 @@ class PoseGraph:
         # 2. robust refinement from there: a wrong loop now stands out against the others
         values = _levenberg_marquardt([f for f, _ in self._records], values)
         # 3. drop loops whose Gaussian residual fails the chi-square gate, re-solve
-        gate = float(chi2.ppf(outlier_probability, df=3))
+        gate = chi2_ppf(outlier_probability, 3)
         keep = []
         for factor, twin in self._records:
             if twin is not None and 2.0 * twin.error(values) > gate:  # r^2 = 2 * error

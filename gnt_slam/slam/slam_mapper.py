@@ -16,8 +16,8 @@ from __future__ import annotations
 import logging
 
 import numpy as np
-from scipy.stats import chi2
 
+from gnt_slam.chi2 import chi2_ppf
 from gnt_slam.config import SlamConfig
 from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.scan import LaserScan
@@ -44,7 +44,7 @@ class SlamMapper(KeyframeMapperBase):
         self.graph = PoseGraph()
         self.loops = LoopCloser(config.loop_closure, config.front_end.icp)
         self.odometry_noise = OdometryNoiseEstimator(config.odometry)
-        self._odom_gate = float(chi2.ppf(_ODOM_GATE_PROBABILITY, df=3))
+        self._odom_gate = chi2_ppf(_ODOM_GATE_PROBABILITY, 3)
         be = config.back_end
         self._robust = (be.robust_kernel, be.robust_k)
         self._travel_m: list[float] = []  # odometry path length at each keyframe

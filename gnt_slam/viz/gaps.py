@@ -17,12 +17,12 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Ellipse
-from scipy.stats import chi2
 
+from gnt_slam.chi2 import chi2_ppf
 from gnt_slam.gaps.types import GapDetection, Side, TrackedGap
 
 ELLIPSE_PROBABILITY = 0.95
-ELLIPSE_SCALE = float(np.sqrt(chi2.ppf(ELLIPSE_PROBABILITY, 2)))  # Mahalanobis radius
+ELLIPSE_SCALE = float(np.sqrt(chi2_ppf(ELLIPSE_PROBABILITY, 2)))  # Mahalanobis radius
 SIDE_COLOURS = {Side.L: "tab:blue", Side.R: "tab:red"}
 MAP_COLOUR, MAP_SIZE = "0.35", 1.0
 TRAJECTORY_COLOUR, ROBOT_COLOUR = "tab:green", "tab:green"

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.axes import Axes
-from scipy.stats import chi2
 
+from gnt_slam.chi2 import chi2_ppf
 from gnt_slam.geometry import between, wrap_angle
 from gnt_slam.slam.base import EdgeKind, GraphEdge, Keyframe
 from gnt_slam.viz.slam import EDGE_COLOURS, draw_pose_graph_on_axes
@@ -147,7 +147,7 @@ def draw_factor_residuals(ax: Axes, residuals: Sequence[FactorResidual], robust_
             artists.append(ax.annotate(f"{r.i}-{r.j} w={r.weight:.2f}", (r.index, r.chi2),
                                        xytext=(5, 5), textcoords="offset points", fontsize=7,
                                        color=DOWN_WEIGHTED_COLOUR))
-    gate = float(chi2.ppf(FACTOR_GATE_PROBABILITY, 3))
+    gate = chi2_ppf(FACTOR_GATE_PROBABILITY, 3)
     artists.append(ax.axhline(gate, color="0.4", ls="--", lw=0.8,
                               label=f"chi2(3) {FACTOR_GATE_PROBABILITY:.0%} = {gate:.2f}"))
     # w < DOWN_WEIGHTED_BELOW  <=>  e^T Omega e > k^2 (1 / w - 1)

@@ -88,3 +88,22 @@ def _box_ranges(T, angles, xmax=6.0, ymax=4.0):
         tx = np.where(c > 0, (xmax - T[0]) / c, -T[0] / c)
         ty = np.where(s > 0, (ymax - T[1]) / s, -T[1] / s)
     return np.minimum(np.where(np.isfinite(tx), tx, np.inf), np.where(np.isfinite(ty), ty, np.inf))
+
+
+def test_keyframe_map_added_after_a_pending_rebuild_is_placed_by_its_pose():
+    """The rebuild is lazy: a keyframe added before the map is read is placed with the rest."""
+    rng = np.random.default_rng(1)
+    poses = np.column_stack([rng.uniform(-3, 3, (6, 2)), rng.uniform(-3, 3, 6)])
+    scans = [rng.uniform(-2, 2, (40, 2)) for _ in poses]
+    lazy, eager = KeyframeMap(0.05, revoxelise_every=2), KeyframeMap(0.05, revoxelise_every=2)
+    for T, pts in zip(poses[:5], scans[:5], strict=True):
+        lazy.add(T, pts)
+        eager.add(T, pts)
+    moved = poses + np.array([0.3, -0.2, 0.1])
+    lazy.rebuild(moved[:5])
+    lazy.add(moved[5], scans[5])
+    eager.add(moved[5], scans[5])
+    eager.rebuild(moved)
+    a, b = lazy.point_map.points_xy, eager.point_map.points_xy
+    assert lazy.rebuilds == 1 and len(a) == len(b)
+    np.testing.assert_allclose(np.sort(a, axis=0), np.sort(b, axis=0))
