@@ -30,8 +30,10 @@ graph SLAM", IJRR 2013).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from gnt_slam.chi2 import chi2_ppf
 from gnt_slam.config import LoopClosureConfig
@@ -50,6 +52,10 @@ class Closure:
     score: float
     query_xy: np.ndarray | None = None  # the query local map (frame of j), for independence
     correction_m: float = 0.0  # how far the match moves j from its estimate relative to i
+
+    @cached_property
+    def query_tree(self) -> cKDTree:
+        return cKDTree(self.query_xy)
 
 
 def adjoint(T_a_b: np.ndarray) -> np.ndarray:
@@ -110,5 +116,5 @@ class ConsistencyFilter:
         if not large or a.query_xy is None or b.query_xy is None:
             return True
         shared = overlap_fraction(b.query_xy, a.query_xy, between(poses_map[a.j], poses_map[b.j]),
-                                  cfg.overlap_radius_m)
+                                  cfg.overlap_radius_m, a.query_tree)
         return shared <= cfg.consistency_max_shared

@@ -84,6 +84,22 @@ class CorrelativeMatch:
         return self.second_score / self.score if self.score > 0 else 1.0
 
 
+def _mean_over_points(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Mean of ``values`` at ``index`` (..., N points, P poses) over the points: (..., P).
+    The indices lie inside the padded grid by construction, so ``take`` need not check them,
+    and the sum runs over the non-contiguous axis, vectorised along the poses."""
+    return np.take(values, index, mode="clip").sum(axis=-2) / index.shape[-2]
+
+
+def _top_indices(values: np.ndarray, n: int) -> np.ndarray:
+    """Indices of the ``n`` largest of ``values``, largest first."""
+    if n < len(values):
+        top = np.argpartition(values, len(values) - n)[len(values) - n:]
+    else:
+        top = np.arange(len(values))
+    return top[np.argsort(values[top], kind="stable")[::-1]]
+
+
 def _cells(grid: LikelihoodGrid, points_xy: np.ndarray, thetas: np.ndarray,
            T_centre: np.ndarray) -> np.ndarray:
     """(M, N) flat base indices of the points under each rotation about the centre pose."""
@@ -103,8 +119,8 @@ def _expand(grid: LikelihoodGrid, base: np.ndarray, blocks: np.ndarray, bound_sh
     m, b = np.unravel_index(blocks, bound_shape)
     dr = ob_r[b][:, None] + fr[None, :]  # (nb, k^2)
     dc = ob_c[b][:, None] + fc[None, :]
-    score = np.take(grid.fine, base[m][:, None, :] + (dr * grid.width + dc)[:, :, None]
-                    ).mean(axis=2)  # (nb, k^2)
+    score = _mean_over_points(grid.fine, base[m][:, :, None]
+                              + (dr * grid.width + dc)[:, None, :])  # (nb, k^2)
     top = np.argmax(score, axis=1)
     rows = np.arange(len(blocks))
     return score[rows, top], m, dr[rows, top], dc[rows, top]
@@ -138,13 +154,13 @@ def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
     ob_r, ob_c = (a.ravel() for a in np.meshgrid(starts, starts, indexing="ij"))  # (B,)
     # level 1: bound of every (rotation, block), the mean over points of the block maxima,
     # a few rotations at a time so the (rotations, B, N) index array stays in cache
-    block_offsets = (ob_r * W + ob_c)[None, :, None]
+    block_offsets = (ob_r * W + ob_c)[None, None, :]
     bound = np.empty((len(thetas), len(ob_r)), dtype=grid.coarse.dtype)  # (M, B)
     chunk = max(1, _BOUND_CHUNK_INDICES // max(1, len(ob_r) * len(pts)))
     for m0 in range(0, len(thetas), chunk):
-        bound[m0:m0 + chunk] = np.take(grid.coarse, base[m0:m0 + chunk, None, :]
-                                       + block_offsets).mean(axis=2)
-    order = np.argsort(bound, axis=None)[::-1][:max_blocks]
+        bound[m0:m0 + chunk] = _mean_over_points(grid.coarse,
+                                                 base[m0:m0 + chunk, :, None] + block_offsets)
+    order = _top_indices(bound.ravel(), max_blocks)
     fr, fc = (a.ravel() for a in np.meshgrid(np.arange(k), np.arange(k), indexing="ij"))
     expanded = []  # per batch: (score, m, dr, dc) of each block's best translation
     best_score, best = -1.0, (0, 0, 0)

@@ -172,15 +172,18 @@ def _degenerate_direction(normals_xy: np.ndarray, theta_rad: float,
 
 
 def overlap_fraction(
-    source_xy: np.ndarray, target_xy: np.ndarray, T_target_source: np.ndarray, radius_m: float
+    source_xy: np.ndarray, target_xy: np.ndarray, T_target_source: np.ndarray, radius_m: float,
+    target_tree: cKDTree | None = None,
 ) -> float:
     """Symmetric overlap: the smaller of the fractions of source and of target points that have
-    a partner of the other cloud within ``radius_m`` after alignment."""
+    a partner of the other cloud within ``radius_m`` after alignment. ``target_tree``: a kd-tree
+    of ``target_xy`` already built (a target matched many times)."""
     if len(source_xy) == 0 or len(target_xy) == 0:
         return 0.0
     R = rotation(T_target_source[2])
     src_in_target = source_xy @ R.T + T_target_source[:2]
-    d_src, _ = cKDTree(target_xy).query(src_in_target, k=1, distance_upper_bound=radius_m)
+    tree = target_tree if target_tree is not None else cKDTree(target_xy)
+    d_src, _ = tree.query(src_in_target, k=1, distance_upper_bound=radius_m)
     d_tgt, _ = cKDTree(src_in_target).query(target_xy, k=1, distance_upper_bound=radius_m)
     return float(min(np.mean(np.isfinite(d_src)), np.mean(np.isfinite(d_tgt))))
 

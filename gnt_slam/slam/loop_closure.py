@@ -35,6 +35,7 @@ from enum import StrEnum
 from functools import cached_property
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from gnt_slam.config import IcpConfig, LoopClosureConfig
 from gnt_slam.geometry import between, wrap_angle
@@ -72,6 +73,10 @@ class _TargetSubmap:
     @cached_property
     def normals_xy(self) -> np.ndarray:
         return planar_normals(self.points_xy, self.normal_neighbours)
+
+    @cached_property
+    def tree(self) -> cKDTree:
+        return cKDTree(self.points_xy)
 
 
 @dataclass
@@ -202,7 +207,7 @@ class LoopCloser:
             degeneracy_eigenvalue=ic.degeneracy_eigenvalue,
             degenerate_sigma_m=ic.degenerate_sigma_m)
         overlap = overlap_fraction(points_j_xy, target_xy, result.T_target_source,
-                                   cfg.overlap_radius_m)
+                                   cfg.overlap_radius_m, target.tree)
         verdict = self._verdict(result, overlap)
         correction_m = float(np.hypot(*(result.T_target_source[:2] - T_i_j_estimate[:2])))
         correction = between(T_i_j_estimate, result.T_target_source)

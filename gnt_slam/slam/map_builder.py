@@ -2,9 +2,10 @@
 
 Between loop closures the map grows incrementally (the new keyframe's points are appended and the
 whole cloud is re-voxelised every few keyframes); after a loop closure it is rebuilt from the
-corrected poses in one vectorised transform of all keyframe points. The rebuild is lazy: it runs
-when the map is next read, so a log with a hundred closures and no reader in between (offline
-SLAM) pays for one rebuild, and an explorer, which reads the map every step, for each.
+corrected poses in one vectorised transform of all keyframe points. The rebuild and the
+re-voxelisation are lazy: they run when the map is next read, so a log with a hundred closures
+and no reader in between (offline SLAM) pays for one of each, and an explorer, which reads the
+map every step, for each as before.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ class KeyframeMap:
         self._merged = np.zeros((0, 2))
         self._point_map = PointMap(np.zeros((0, 2)))
         self._pending_poses: np.ndarray | None = None  # poses of a rebuild not yet done
+        self._merge_due = False  # a re-voxelisation is due at the next read
         self._dirty = False
         self.version = 0
         self.rebuilds = 0
@@ -53,8 +55,8 @@ class KeyframeMap:
             self._pending_poses = np.vstack([self._pending_poses, T_map_robot])
         else:
             self._map_chunks.append(transform_points(T_map_robot, pts))
-            if len(self._points_robot) % self.revoxelise_every == 0:
-                self._merge()
+            # re-voxelised when next read, so a map nobody reads costs nothing
+            self._merge_due |= len(self._points_robot) % self.revoxelise_every == 0
         self._dirty = True
         self.version += 1
 
@@ -76,8 +78,10 @@ class KeyframeMap:
         self._merged = voxel_downsample(transform_many(poses_map_robot, pts, owner),
                                         self.voxel_size_m)
         self._map_chunks = []
+        self._merge_due = False
 
     def _merge(self) -> None:
+        self._merge_due = False
         if not self._map_chunks:
             return
         self._merged = voxel_downsample(np.concatenate([self._merged, *self._map_chunks]),
@@ -88,6 +92,8 @@ class KeyframeMap:
     def point_map(self) -> PointMap:
         if self._pending_poses is not None:
             self._rebuild_now()
+        if self._merge_due:
+            self._merge()
         if self._dirty:
             pts = np.concatenate([self._merged, *self._map_chunks]) if self._map_chunks \
                 else self._merged
