@@ -18,23 +18,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 from scipy.ndimage import distance_transform_edt, maximum_filter
 
 _BATCH_BLOCKS = 32  # blocks expanded per branch-and-bound round
-_BOUND_CHUNK_INDICES = 1 << 16  # look-ups per chunk of the level-1 bound (~0.5 MB of indices)
+_BOUND_CHUNK_INDICES = 1 << 16  # values per chunk of the level-1 bound (256 kB)
 
 
 @dataclass(frozen=True)
 class LikelihoodGrid:
     """L on a grid with cell (row, col) centred at origin + (col, row) * resolution, stored
-    flat with a zero border of ``pad`` cells so that lookups never need bounds checks."""
+    with a zero border of ``pad`` cells so that lookups never need bounds checks."""
 
     origin_xy: np.ndarray
     resolution_m: float
     shape: tuple[int, int]  # (H, W) without the border
     pad: int
-    fine: np.ndarray  # flat (H + 2 pad) * (W + 2 pad) float32 in [0, 1]
-    coarse: np.ndarray  # flat: max of ``fine`` over the k x k block starting at each cell
+    fine: np.ndarray  # (H + 2 pad, W + 2 pad) float32 in [0, 1]
+    coarse: np.ndarray  # the same shape: max of ``fine`` over the k x k block from each cell
     block_cells: int
 
     @classmethod
@@ -53,20 +54,15 @@ class LikelihoodGrid:
         coarse = maximum_filter(fine, size=k, origin=-(k // 2), mode="constant", cval=0.0)
         # border: twice the largest offset a lookup adds, so clamped indices land in zeros
         pad = 2 * (int(np.ceil(window_xy_m / resolution_m)) + 2 * k)
-        return cls(lo, resolution_m, fine.shape, pad, np.pad(fine, pad).ravel(),
-                   np.pad(coarse, pad).ravel(), k)
+        return cls(lo, resolution_m, fine.shape, pad, np.pad(fine, pad), np.pad(coarse, pad), k)
 
-    @property
-    def width(self) -> int:
-        return self.shape[1] + 2 * self.pad
-
-    def base_index(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """Flat indices of (rows, cols); cells beyond the border are clamped into it (where
-        any offset within the window still reads 0)."""
+    def padded_cells(self, rows: np.ndarray, cols: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) in the padded arrays; cells beyond the border are clamped into it
+        (where any offset within the window still reads 0)."""
         h = self.pad // 2
-        r = np.clip(rows + self.pad, h, self.shape[0] + 2 * self.pad - 1 - h)
-        c = np.clip(cols + self.pad, h, self.shape[1] + 2 * self.pad - 1 - h)
-        return r * self.width + c
+        return (np.clip(rows + self.pad, h, self.shape[0] + 2 * self.pad - 1 - h),
+                np.clip(cols + self.pad, h, self.shape[1] + 2 * self.pad - 1 - h))
 
 
 @dataclass(frozen=True)
@@ -84,11 +80,24 @@ class CorrelativeMatch:
         return self.second_score / self.score if self.score > 0 else 1.0
 
 
-def _mean_over_points(values: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """Mean of ``values`` at ``index`` (..., N points, P poses) over the points: (..., P).
-    The indices lie inside the padded grid by construction, so ``take`` need not check them,
-    and the sum runs over the non-contiguous axis, vectorised along the poses."""
-    return np.take(values, index, mode="clip").sum(axis=-2) / index.shape[-2]
+def _window_means(windows: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Mean over the points of the windows at (rows, cols), each (..., N): (..., window size).
+    ``windows`` is a view of the grid holding at each cell the window of values one point
+    reads for all the poses at once (a k x k block of translations, or the lattice of block
+    starts), so a point costs one indexed copy of a small patch, not one look-up per pose."""
+    patches = windows[rows, cols]  # (..., N, a, b)
+    return patches.sum(axis=-3).reshape(*rows.shape[:-1], -1) / rows.shape[-1]
+
+
+def _block_windows(values: np.ndarray, k: int) -> np.ndarray:
+    """At each cell, the k x k block starting there: the fine translations of a block."""
+    return sliding_window_view(values, (k, k))
+
+
+def _lattice_windows(values: np.ndarray, n: int, k: int) -> np.ndarray:
+    """At each cell, the n x n lattice of cells k apart starting there: all block starts."""
+    span = (n - 1) * k + 1
+    return sliding_window_view(values, (span, span))[:, :, ::k, ::k]
 
 
 def _top_indices(values: np.ndarray, n: int) -> np.ndarray:
@@ -101,26 +110,27 @@ def _top_indices(values: np.ndarray, n: int) -> np.ndarray:
 
 
 def _cells(grid: LikelihoodGrid, points_xy: np.ndarray, thetas: np.ndarray,
-           T_centre: np.ndarray) -> np.ndarray:
-    """(M, N) flat base indices of the points under each rotation about the centre pose."""
+           T_centre: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(M, N) padded (rows, cols) of the points under each rotation about the centre pose."""
     a = T_centre[2] + thetas[:, None]  # (M, 1)
     c, s = np.cos(a), np.sin(a)
     x = c * points_xy[None, :, 0] - s * points_xy[None, :, 1] + T_centre[0]
     y = s * points_xy[None, :, 0] + c * points_xy[None, :, 1] + T_centre[1]
     cols = np.round((x - grid.origin_xy[0]) / grid.resolution_m).astype(np.int64)
     rows = np.round((y - grid.origin_xy[1]) / grid.resolution_m).astype(np.int64)
-    return grid.base_index(rows, cols)
+    return grid.padded_cells(rows, cols)
 
 
-def _expand(grid: LikelihoodGrid, base: np.ndarray, blocks: np.ndarray, bound_shape,
-            ob_r: np.ndarray, ob_c: np.ndarray, fr: np.ndarray, fc: np.ndarray):
+def _expand(grid: LikelihoodGrid, base: tuple[np.ndarray, np.ndarray], blocks: np.ndarray,
+            bound_shape, ob_r: np.ndarray, ob_c: np.ndarray, fr: np.ndarray, fc: np.ndarray):
     """Fine scores of the k^2 translations of each block: per block its best
     (score, rotation index, row offset, col offset), each (nb,)."""
     m, b = np.unravel_index(blocks, bound_shape)
     dr = ob_r[b][:, None] + fr[None, :]  # (nb, k^2)
     dc = ob_c[b][:, None] + fc[None, :]
-    score = _mean_over_points(grid.fine, base[m][:, :, None]
-                              + (dr * grid.width + dc)[:, None, :])  # (nb, k^2)
+    rows, cols = base
+    score = _window_means(_block_windows(grid.fine, grid.block_cells),
+                          rows[m] + ob_r[b][:, None], cols[m] + ob_c[b][:, None])  # (nb, k^2)
     top = np.argmax(score, axis=1)
     rows = np.arange(len(blocks))
     return score[rows, top], m, dr[rows, top], dc[rows, top]
@@ -145,21 +155,21 @@ def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
     ``second_margin = None`` nothing beyond the best is searched."""
     pts = np.asarray(points_xy, float).reshape(-1, 2)
     T_centre = np.asarray(T_centre, float)
-    k, res, W = grid.block_cells, grid.resolution_m, grid.width
+    k, res = grid.block_cells, grid.resolution_m
     n_theta = int(np.ceil(window_theta_rad / theta_step_rad))
     thetas = np.arange(-n_theta, n_theta + 1) * theta_step_rad
-    base = _cells(grid, pts, thetas, T_centre)  # (M, N)
+    base = _cells(grid, pts, thetas, T_centre)  # (M, N) rows and cols
     n_blocks = int(np.ceil(window_xy_m / (k * res)))
     starts = np.arange(-n_blocks, n_blocks + 1) * k - k // 2  # block starts, centred window
     ob_r, ob_c = (a.ravel() for a in np.meshgrid(starts, starts, indexing="ij"))  # (B,)
     # level 1: bound of every (rotation, block), the mean over points of the block maxima,
-    # a few rotations at a time so the (rotations, B, N) index array stays in cache
-    block_offsets = (ob_r * W + ob_c)[None, None, :]
+    # a few rotations at a time so the (rotations, N, B) patches stay in cache
+    lattice = _lattice_windows(grid.coarse, len(starts), k)
     bound = np.empty((len(thetas), len(ob_r)), dtype=grid.coarse.dtype)  # (M, B)
     chunk = max(1, _BOUND_CHUNK_INDICES // max(1, len(ob_r) * len(pts)))
     for m0 in range(0, len(thetas), chunk):
-        bound[m0:m0 + chunk] = _mean_over_points(grid.coarse,
-                                                 base[m0:m0 + chunk, :, None] + block_offsets)
+        bound[m0:m0 + chunk] = _window_means(lattice, base[0][m0:m0 + chunk] + starts[0],
+                                             base[1][m0:m0 + chunk] + starts[0])
     order = _top_indices(bound.ravel(), max_blocks)
     fr, fc = (a.ravel() for a in np.meshgrid(np.arange(k), np.arange(k), indexing="ij"))
     expanded = []  # per batch: (score, m, dr, dc) of each block's best translation
