@@ -27,6 +27,9 @@ class ChaseConfig(_Section):
     # a leaf hides only its occluder's shadow seen from where it was sighted (explore.hidden):
     # unknown space in the open beside it is the frontier search's, not the leaf's
     shadow: bool = True
+    # the map's frontiers are targets beside the leaves, worth the unseen area behind them
+    # (explore.frontier_targets); off: visited only once no leaf can be chased (a fallback)
+    frontiers: bool = True
 
 
 class GntConfig(_Section):

@@ -19,7 +19,8 @@ round covariance the paper argues against, in place of Gamma); ``no-utility``, `
 ``no-hysteresis`` turn off, ``depth-first`` turns on, one rule of the chase policy
 (``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
 what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
-:mod:`gnt_slam.explore.hidden`).
+:mod:`gnt_slam.explore.hidden`); ``no-frontiers`` offers the map's frontiers only once no leaf
+can be chased, as a fallback (``gnt.chase.frontiers``, :mod:`gnt_slam.explore.frontier_targets`).
 
 Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
 ``figures/ate_<world>.png`` and ``benchmark.json`` (how many runs were executed, skipped, failed).
@@ -53,7 +54,7 @@ log = logging.getLogger(__name__)
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
 ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "no-tour",
-             "no-hysteresis", "no-shadow")
+             "no-hysteresis", "no-shadow", "no-frontiers")
 ABLATED_STRATEGY = "gnt"
 
 
@@ -186,6 +187,8 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
         config.gnt.chase.hysteresis = 0.0
     elif spec.ablation == "no-shadow":
         config.gnt.chase.shadow = False
+    elif spec.ablation == "no-frontiers":
+        config.gnt.chase.frontiers = False
     return config
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from gnt_slam.config import FrontierConfig
 from gnt_slam.explore.base import DecisionContext
-from gnt_slam.planning.frontiers import Frontier, choose_frontier, find_frontiers
+from gnt_slam.planning.frontiers import Frontier, find_frontiers
 from gnt_slam.planning.navigator import NavStatus
 
 
@@ -43,9 +43,15 @@ class FrontierSearch:
         return bool((d <= self.radius_m).any())
 
     def next_frontier(self, ctx: DecisionContext) -> Frontier | None:
+        usable = self.frontiers(ctx)
+        return min(usable, key=lambda f: f.cost) if usable else None
+
+    def frontiers(self, ctx: DecisionContext) -> list[Frontier]:
+        """The reachable frontiers, goals moved off reached and blacklisted places (after one
+        more chance for the blacklisted ones when nothing else is left); [] = complete."""
         frontiers = find_frontiers(ctx.grid, ctx.dist_field(), self.config)
         frontiers = [r for f in frontiers if (r := f.retarget(self._reached, self.config))]
-        frontier = choose_frontier(frontiers, self.config, ctx.is_blacklisted)
-        if frontier is None and frontiers and ctx.forgive_blacklist():
-            frontier = choose_frontier(frontiers, self.config, ctx.is_blacklisted)
-        return frontier
+        usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
+        if not usable and frontiers and ctx.forgive_blacklist():
+            usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
+        return usable

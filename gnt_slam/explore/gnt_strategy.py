@@ -10,8 +10,11 @@ One decision, beside the paper's loop:
    (``explore.places`` remembers where);
 3. the next leaf is chosen by the chase policy (``explore.chase``: utility, depth-first, tour,
    hysteresis), re-planned whenever the tree changes;
-4. with no leaf to chase, a reachable frontier of the map (space a missed gap event dropped)
-   is visited; with none left, exploration is complete (``explore.completion``).
+4. the reachable frontiers of the map compete with the leaves as targets
+   (``explore.frontier_targets``: space no tracked gap hides, worth the unseen area behind
+   them); with ``gnt.chase.frontiers`` off they are visited only once the tree has nothing to
+   chase. With no leaf and no frontier left, exploration is complete
+   (``explore.completion``).
 
 With map-aware primitives every open leaf is a candidate, in sight or not. The paper's robot
 has no map: to reach a leaf hidden under a merged gap it chases that gap until it splits (as
@@ -38,10 +41,12 @@ from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
 from gnt_slam.explore.chase import Candidate, ChasePolicy
 from gnt_slam.explore.completion import FrontierSearch
-from gnt_slam.explore.hidden import HiddenRegionJudge
+from gnt_slam.explore.frontier_targets import frontier_gain_m2
+from gnt_slam.explore.hidden import HiddenRegionJudge, SpaceBehind
 from gnt_slam.explore.places import PlaceMemory
 from gnt_slam.gaps.types import EventKind, Side, TrackedGap
 from gnt_slam.gnt import GapNavigationTree
+from gnt_slam.planning.frontiers import Frontier
 from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
@@ -111,9 +116,14 @@ class GntStrategy:
         self._aside_m = robot_radius_m + planning.inflation_margin_m + planning.grid_resolution_m
         self._sighting_xy: dict[int, np.ndarray] = {}  # robot position when each gap was seen
         self._branch: set[int] = set()  # gaps descending from the chase in progress
-        self._fallback_goal: np.ndarray | None = None
-        self._fallback_step = -(10**9)  # when the fallback last searched for a frontier
-        self.frontier_fallback_steps = 0
+        self._r_max_m = gap_config.r_max_m
+        self._frontier_goal: np.ndarray | None = None  # the frontier being driven to
+        self._frontier_chosen_step = -(10**9)  # when it was chosen
+        self._frontier_step = -(10**9)  # when the map's frontiers were last searched
+        self._frontiers: list[Frontier] = []  # the map's frontiers, searched at that step
+        self._frontier_gains: list[float] = []
+        self._claimed: list[SpaceBehind] = []  # space behind the candidate leaves' gaps
+        self.frontier_fallback_steps = 0  # steps driven to a frontier
         self.leaves_closed_by = {"map": 0, "tree": 0, "unresolved": 0}
 
     @property
@@ -230,6 +240,7 @@ class GntStrategy:
         worth the unseen area they hide."""
         robot_xy = ctx.T_map_robot[:2]
         out = []
+        self._claimed = []  # the space behind each candidate leaf's gap
         for leaf in self._targets():
             gap = self._anchor(leaf, gaps)
             from_xy = robot_xy if leaf in gaps else self._sighting_xy.get(leaf)
@@ -237,19 +248,59 @@ class GntStrategy:
                 continue
             goal_xy = self._viewpoint(gap, from_xy)
             region = self.judge.region(ctx.grid, gap, from_xy)
+            self._claimed.append(self.judge.space(ctx.grid, gap, from_xy))
             out.append(Candidate(leaf, goal_xy, ctx.path_cost(goal_xy),
                                  max(region.unseen_m2, self.config.chase.min_hidden_area_m2),
                                  in_branch=leaf in self._branch))
         return out
 
+    def _frontier_candidates(self, ctx: DecisionContext, fresh: bool) -> list[Candidate]:
+        """The map's reachable frontiers (ids -1, -2, ...) at their goals, worth the unseen
+        area behind them (``explore.frontier_targets``). The search runs again when ``fresh``
+        or every ``reselect_every_steps`` (explore_lite's planning rate); path costs are the
+        robot's of now."""
+        if self.search is None or self.tree.applies < self.config.warmup_steps:
+            return []
+        if fresh or ctx.step - self._frontier_step >= self.search.config.reselect_every_steps:
+            self._frontiers = self.search.frontiers(ctx)
+            self._frontier_gains = [frontier_gain_m2(ctx.grid, f, self._r_max_m, self._claimed)
+                                    for f in self._frontiers]
+            self._frontier_step = ctx.step
+        floor_m2 = self.config.chase.min_hidden_area_m2
+        return [Candidate(-(k + 1), f.goal_xy, ctx.path_cost(f.goal_xy), max(gain_m2, floor_m2))
+                for k, (f, gain_m2) in enumerate(zip(self._frontiers, self._frontier_gains,
+                                                     strict=True))]
+
+    def _current_id(self, frontiers: list[Candidate]) -> int | None:
+        """The id of the target in progress: its leaf, or the frontier candidate at the goal
+        being driven to (frontier ids are renumbered by each search)."""
+        if self.chase.target is not None or self._frontier_goal is None:
+            return self.chase.target
+        for c in frontiers:
+            if np.hypot(*(c.goal_xy - self._frontier_goal)) <= self._planning.blacklist_radius_m:
+                return c.gap_id
+        return None
+
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
-        """A chase in progress is only replaced by a better leaf (the policy's hysteresis),
+        """A target in progress is only replaced by a better one (the policy's hysteresis),
         never dropped because its leaf left the candidates for a step (crossed, or its path
-        momentarily blocked): step 2 ends chases."""
-        candidates = self._candidates(ctx, gaps)
-        best = self.policy.choose(candidates, self.chase.target, ctx.T_map_robot[:2])
-        if best is None or best.gap_id == self.chase.target:
+        momentarily blocked): step 2 ends chases. Frontiers compete with the leaves
+        (``gnt.chase.frontiers``), or are offered only when no leaf can be chased."""
+        idle = self.chase.target is None and self._frontier_goal is None
+        leaves = self._candidates(ctx, gaps)
+        frontiers = []
+        if self.config.chase.frontiers or not any(np.isfinite(c.cost_m) for c in leaves):
+            frontiers = self._frontier_candidates(ctx, fresh=idle)
+        current = self._current_id(frontiers)
+        best = self.policy.choose(leaves + frontiers, current, ctx.T_map_robot[:2])
+        if best is None or best.gap_id == current:
             return
+        if best.gap_id < 0:  # a frontier
+            self.chase = Chase()
+            self._frontier_goal = np.asarray(best.goal_xy, float).copy()
+            self._frontier_chosen_step = ctx.step
+            return
+        self._frontier_goal = None
         anchor = self._anchor(best.gap_id, gaps)
         self.chase = Chase(best.gap_id, ctx.step, goal_offset=best.goal_xy - anchor.mean_xy)
         self.places.record_chase(anchor.mean_xy)
@@ -262,44 +313,41 @@ class GntStrategy:
         the corner the ray robot -> gap turns sideways and a re-derived viewpoint would swing."""
         return self._anchor(self.chase.target, gaps).mean_xy + self.chase.goal_offset
 
-    # --- 4. nothing to chase -----------------------------------------------------------------
+    # --- 4. frontiers, and the end ----------------------------------------------------------
 
-    def _fallback(self, ctx: DecisionContext) -> Decision:
-        """The tree has nothing left to chase. A reachable frontier of the map (space a missed
-        gap event dropped from the tree) is visited so the gaps behind it re-enter the tree
-        (counted in ``frontier_fallback_steps``); with none left, exploration is complete."""
-        if self.search is not None:
-            self.search.note_status(ctx.nav_status, self._fallback_goal)
-            # a goal is kept until reached, failed or due for re-selection (explore_lite's
-            # fixed planning rate, as FrontierStrategy): no frontier search every step
-            due = ctx.step - self._fallback_step >= self.search.config.reselect_every_steps
-            if (self._fallback_goal is not None and not due
-                    and ctx.nav_status not in (NavStatus.REACHED, *_FAILED)):
-                self.frontier_fallback_steps += 1
-                return Decision(self._fallback_goal, target="frontier fallback")
-            frontier = self.search.next_frontier(ctx)
-            self._fallback_step = ctx.step
-            if frontier is not None:
-                self.frontier_fallback_steps += 1
-                self._fallback_goal = np.asarray(frontier.goal_xy, float)
-                return Decision(self._fallback_goal, target="frontier fallback")
-            self._fallback_goal = None
+    def _end_frontier(self, ctx: DecisionContext) -> None:
+        """The frontier goal ends when reached or failed (the navigator blacklists it), or is
+        due for re-selection (explore_lite's fixed planning rate); the map is searched again."""
+        if self._frontier_goal is None or self.search is None:
+            return
+        due = ctx.step - self._frontier_chosen_step >= self.search.config.reselect_every_steps
+        if due or ctx.nav_status in (NavStatus.REACHED, *_FAILED):
+            self._frontier_goal = None
+
+    def _finish(self) -> Decision:
+        """No leaf and no frontier left to go to: with the frontier search the map has the
+        last word (no reachable frontier is left, so the run is complete); the pure tree is
+        complete when every leaf is primitive."""
         self.leaves_closed_by["unresolved"] = (len(self.tree.non_primitive_leaves())
                                                + len(self.tree.orphans))
-        # with the fallback, the map has the last word: no reachable frontier is left
         complete = self.tree.is_complete() or self.search is not None
         return Decision(None, done=True, complete=complete)
 
     def decide(self, ctx: DecisionContext) -> Decision:
         self._update_tree(ctx)  # 1
         gaps = {g.id: g for g in ctx.gaps}
+        if self.search is not None:
+            self.search.note_status(ctx.nav_status, self._frontier_goal)
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
-        if self.chase.target is None or ctx.events:  # 3: re-planned on tree events
-            self._choose(ctx, gaps)
-        if self.chase.target is None:  # 4
-            if self.tree.applies < self.config.warmup_steps:
-                return Decision(None, target="waiting for gaps")
-            return self._fallback(ctx)
-        self._fallback_goal = None
-        return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
+        self._end_frontier(ctx)
+        if self.chase.target is None or ctx.events:
+            self._choose(ctx, gaps)  # 3: re-planned on tree events
+        if self.chase.target is not None:
+            return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
+        if self._frontier_goal is not None:  # 4
+            self.frontier_fallback_steps += 1
+            return Decision(self._frontier_goal, target="frontier")
+        if self.tree.applies < self.config.warmup_steps:
+            return Decision(None, target="waiting for gaps")
+        return self._finish()

@@ -84,7 +84,7 @@ class SpaceBehind:
         return out
 
 
-def _crop(layer: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill) -> np.ndarray:
+def crop_layer(layer: np.ndarray, lo: np.ndarray, hi: np.ndarray, fill) -> np.ndarray:
     """layer[lo:hi] with cells beyond the layer set to ``fill``."""
     out = np.full(tuple(hi - lo), fill, dtype=layer.dtype)
     a, b = np.maximum(lo, 0), np.minimum(hi, layer.shape)
@@ -105,7 +105,7 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     t_xy = np.asarray(tangent_xy, float).reshape(2)
     centre = grid.world_to_cell(t_xy.reshape(1, 2))[0]
     lo, hi = centre - n, centre + n + 1
-    unknown = _crop(grid.open & ~grid.known, lo, hi, True)
+    unknown = crop_layer(grid.open & ~grid.known, lo, hi, True)
     labels, _ = ndimage.label(unknown, structure=_EIGHT)
     # the far beam in window cells (row = y, col = x), clipped to the window
     a = centre - lo + 0.0
@@ -114,7 +114,7 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     box_lo = np.maximum(np.floor(np.minimum(a, b) - k - 1).astype(int), 0)
     box_hi = np.minimum(np.ceil(np.maximum(a, b) + k + 2).astype(int), labels.shape)
     box = np.s_[box_lo[0]:box_hi[0], box_lo[1]:box_hi[1]]
-    free = _crop(grid.free, lo + box_lo - 1, lo + box_hi + 1, False)
+    free = crop_layer(grid.free, lo + box_lo - 1, lo + box_hi + 1, False)
     touching = unknown[box] & ndimage.binary_dilation(free, _EIGHT)[1:-1, 1:-1]
     cells = np.argwhere(touching) + box_lo
     ab = b - a
@@ -246,7 +246,8 @@ class HiddenRegionJudge:
         self.min_hidden_area_m2 = min_hidden_area_m2
         self.shadow = shadow  # only the occluder's shadow counts (in_shadow)
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion, BoxFootprint, tuple]] = {}
+        self._cache: dict[tuple, tuple[int, HiddenRegion, BoxFootprint, tuple,
+                                       SpaceBehind]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
 
@@ -262,6 +263,14 @@ class HiddenRegionJudge:
                               (grid.state, grid.open, self._unseen), (-1, True, True))
 
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
+        return self._judged(grid, gap, from_xy)[0]
+
+    def space(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> SpaceBehind:
+        """The unknown space behind the gap (:func:`space_behind`) its region was judged on."""
+        return self._judged(grid, gap, from_xy)[1]
+
+    def _judged(self, grid, gap: TrackedGap, from_xy: np.ndarray
+                ) -> tuple[HiddenRegion, SpaceBehind]:
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
         # the key is quantised (half a grid cell for the gap, a quarter metre for the robot)
         q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
@@ -269,20 +278,20 @@ class HiddenRegionJudge:
         hit = self._cache.get(key)
         inputs = (*gap.mean_xy, *from_xy[:2])
         if hit is not None:
-            version, region, footprint, hit_inputs = hit
+            version, region, footprint, hit_inputs, behind = hit
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
             if version == grid.version or far:
-                return region
+                return region, behind
             # the same sweep (a leaf judged from its last sighting) over unchanged cells
             if hit_inputs == inputs and not self._changed(grid, version, footprint):
-                return region
+                return region, behind
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
         behind = space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
         region = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
                         unseen_mask=self._unseen, behind=behind, shadow=self.shadow)
         self._cache[key] = (grid.version, region,
-                            self._changes.box(behind.lo_rc, behind.hi_rc), inputs)
-        return region
+                            self._changes.box(behind.lo_rc, behind.hi_rc), inputs, behind)
+        return region, behind
 
     def _changed(self, grid, version: int, footprint: BoxFootprint) -> bool:
         """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid

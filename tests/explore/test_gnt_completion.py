@@ -9,27 +9,30 @@ from gnt_slam.explore.mission import Mission
 from gnt_slam.world import load_world
 
 
-def gnt_mission(world: str, map_aware: bool = True, fallback: bool = False) -> Mission:
+def gnt_mission(world: str, map_aware: bool = True, fallback: bool = False,
+                frontiers: bool = True) -> Mission:
     config = GntSlamConfig()
     config.explore.mapping = "ground-truth"
     config.gnt.map_aware_primitives = map_aware
     config.gnt.frontier_fallback = fallback
+    config.gnt.chase.frontiers = frontiers
     return Mission(load_world(world), config)
 
 
 def fallback_coverages(mission: Mission) -> list[float]:
-    """Coverage at every step the frontier fallback drove (the tree had nothing to chase)."""
-    return [r.coverage for r in mission.recorder.steps if r.target == "frontier fallback"]
+    """Coverage at every step the robot drove to a frontier."""
+    return [r.coverage for r in mission.recorder.steps if r.target == "frontier"]
 
 
 @pytest.mark.slow
 def test_simply_connected_world_is_explored_by_the_tree_alone():
-    """The tree explores the world: the frontier fallback is allowed, but before the world is
-    95 % covered it drives at most 1 % of the steps (1 of 399 with the tour: the step between
-    a leaf closed by the map and the next gap's confirmation); the run ends by the map's
-    completion test (no reachable frontier left) with every leaf of the tree closed (by the
-    map seeing its hidden space, or by its gap disappearing), none unresolved."""
-    mission = gnt_mission("paper_corridor", fallback=True)
+    """The tree explores the world: with frontiers only as a fallback (``gnt.chase.frontiers``
+    off), before the world is 95 % covered it drives to one at most 1 % of the steps (1 of 399
+    with the tour: the step between a leaf closed by the map and the next gap's confirmation);
+    the run ends by the map's completion test (no reachable frontier left) with every leaf of
+    the tree closed (by the map seeing its hidden space, or by its gap disappearing), none
+    unresolved."""
+    mission = gnt_mission("paper_corridor", fallback=True, frontiers=False)
     assert mission.run(1500) == "complete"
     tree = mission.strategy.tree
     early = sum(c < 0.95 for c in fallback_coverages(mission))
