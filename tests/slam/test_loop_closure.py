@@ -1,6 +1,8 @@
 """Loop-closure parts with known answers: the correlative matcher and its second-peak test,
 Scan Context distances against a brute-force loop, the drift window, pairwise consistency."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -109,3 +111,18 @@ def test_pairwise_consistency_wants_partners_from_other_data():
     filt = ConsistencyFilter(CFG.model_copy(update={"consistency_min_separation": 5}))
     filt.offer(a, poses, travel)
     assert filt.offer(near, poses, travel) == []
+
+
+def test_a_large_correction_needs_a_partner_from_independent_data():
+    """A closure that moves the estimate beyond the base window is not confirmed by a partner
+    matched on the same points; with an ordinary correction the same pair is accepted."""
+    correction = {"correction_m": 4.0}
+    poses, travel, a, b = _closures((0.0, 0.0, 0.0))
+    query_a = np.random.default_rng(0).uniform(-3, 3, (200, 2))
+    query_b = query_a - (poses[b.j, :2] - poses[a.j, :2])  # the same scene, seen from j_b
+    for ordinary, accepted in ((False, 0), (True, 2)):
+        extra = {"correction_m": 0.5} if ordinary else correction
+        filt = ConsistencyFilter(CFG)
+        filt.offer(dataclasses.replace(a, query_xy=query_a, **extra), poses, travel)
+        assert len(filt.offer(dataclasses.replace(b, query_xy=query_b, **extra),
+                              poses, travel)) == accepted
