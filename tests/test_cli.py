@@ -84,6 +84,19 @@ def test_library_errors_are_one_line_and_exit_2(args, fragment, tmp_path):
     assert line.startswith("gnt-slam: error: ") and fragment in line, line
 
 
+@pytest.mark.parametrize("command", ["worlds", "explore", "benchmark", "slam"])
+def test_every_command_has_help_printed_as_written(command, tmp_path):
+    """Help texts are plain text: a bracket in one ("[/odom if present, else /tf]") once
+    crashed `slam --help` in rich's markup parser, and "[config: gnt]" was swallowed."""
+    result = gnt_slam([command, "--help"], tmp_path)
+    assert result.returncode == 0 and "Traceback" not in result.stderr, result.stderr
+    assert "--help" in result.stdout
+    if command == "explore":
+        assert "[config: gnt]" in result.stdout
+    if command == "slam":
+        assert "[/odom if present" in result.stdout
+
+
 def test_help_exits_0_and_bare_command_shows_help(tmp_path):
     result = gnt_slam(["explore", "--help"], tmp_path)
     assert result.returncode == 0 and "--world" in result.stdout and result.stderr == ""
