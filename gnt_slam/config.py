@@ -95,6 +95,11 @@ class IcpConfig(_Section):
     # estimate keeps the seed along that direction and gets degenerate_sigma_m there [-, m]
     degeneracy_eigenvalue: float = Field(0.04, ge=0.0)
     degenerate_sigma_m: float = Field(10.0, gt=0.0)
+    # front end: Tukey's biweight width c (slam/icp.py), residuals beyond c get no weight; 0 =
+    # least squares. c must exceed the residuals of true pairs at the seed (a real robot's
+    # odometry is off by decimetres between keyframes), else IRLS freezes there: 0.1 m lost
+    # fr079's loops (0.17 m relation error), 0.3 m kept them (0.059 m) [m]
+    tukey_c_m: float = Field(0.3, ge=0.0)
 
 
 class FrontEndConfig(_Section):

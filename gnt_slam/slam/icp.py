@@ -12,6 +12,15 @@ J_i = [n'_x, n'_y, n'_y p_x - n'_x p_y] with n' = R^T n_i, and
 so a featureless corridor (all normals across it) leaves J^T J nearly singular along it and the
 covariance large along the corridor. Residuals of neighbouring beams are correlated, so J^T J
 over-counts independent evidence; ``covariance_inflation`` (config) accounts for that.
+
+Robust kernel: correspondences within the search distance still include outliers (a point of a
+part of the room the target never saw, paired with some other wall's plane), and least squares
+lets them pull the estimate: on an in-place spin in a furnished room they bent keyframe
+increments by up to 9 degrees even when ICP started at the true pose. Tukey's biweight
+rho(r) = c^2/6 (1 - (1 - (r/c)^2)^3) for |r| < c, else c^2/6 (open3d's IRLS ``TukeyLoss``)
+gives them zero weight (Babin et al., "Analysis of robust functions for registration
+algorithms", ICRA 2019: Tukey and Cauchy the most accurate). The covariance then uses the IRLS
+weights w_i = (1 - (r_i/c)^2)^2: Sigma = s^2 (J^T W J)^-1, s^2 = sum w r^2 / (sum w - 3).
 """
 
 from __future__ import annotations
@@ -82,8 +91,10 @@ def point_to_plane_covariance(
     pairs: np.ndarray,
     sigma_floor_m: float,
     inflation: float = 1.0,
+    tukey_c_m: float = 0.0,
 ) -> tuple[np.ndarray, float]:
-    """Covariance s^2 (J^T J)^-1 of the final correspondences and their RMS residual [m]."""
+    """Covariance s^2 (J^T W J)^-1 of the final correspondences and their RMS residual [m];
+    W = Tukey weights for ``tukey_c_m`` > 0, else the identity."""
     p = source_xy[pairs[:, 0]]
     q = target_xy[pairs[:, 1]]
     n = target_normals_xy[pairs[:, 1]]
@@ -93,12 +104,28 @@ def point_to_plane_covariance(
     J = np.column_stack(
         [n_body[:, 0], n_body[:, 1], n_body[:, 1] * p[:, 0] - n_body[:, 0] * p[:, 1]]
     )
-    dof = max(len(r) - 3, 1)
+    w = tukey_weights(r, tukey_c_m)
+    dof = max(float(w.sum()) - 3.0, 1.0)
     rmse_m = float(np.sqrt(np.mean(r**2))) if len(r) else np.inf
-    s2 = max(float(np.sum(r**2)) / dof, sigma_floor_m**2)  # s^2 = sum r^2 / (N - 3), floored
-    H = J.T @ J + _HESSIAN_REGULARISER * np.eye(3)
+    s2 = max(float(w @ r**2) / dof, sigma_floor_m**2)  # s^2 = sum w r^2 / (sum w - 3), floored
+    H = (J * w[:, None]).T @ J + _HESSIAN_REGULARISER * np.eye(3)
     cov = inflation * s2 * np.linalg.inv(H)
     return 0.5 * (cov + cov.T), rmse_m
+
+
+def tukey_weights(residuals_m: np.ndarray, c_m: float) -> np.ndarray:
+    """IRLS weights of Tukey's biweight, (1 - (r/c)^2)^2 inside |r| < c, 0 outside; all 1 for
+    c <= 0 (least squares)."""
+    if c_m <= 0.0:
+        return np.ones(len(residuals_m))
+    u = np.clip(np.abs(residuals_m) / c_m, 0.0, 1.0)
+    return (1.0 - u**2) ** 2
+
+
+def _estimation(tukey_c_m: float):
+    if tukey_c_m <= 0.0:
+        return _REG.TransformationEstimationPointToPlane()
+    return _REG.TransformationEstimationPointToPlane(_REG.TukeyLoss(k=tukey_c_m))
 
 
 def register_planar(
@@ -113,6 +140,7 @@ def register_planar(
     covariance_inflation: float = 1.0,
     degeneracy_eigenvalue: float = 0.0,
     degenerate_sigma_m: float = 10.0,
+    tukey_c_m: float | list[float] = 0.0,
 ) -> IcpResult:
     """Point-to-plane ICP of ``source_xy`` (its own frame) onto ``target_xy``, seeded with
     ``T_init`` = T_target_source; returns the planar result and its covariance.
@@ -123,7 +151,8 @@ def register_planar(
     product of the body-frame normals) is below ``degeneracy_eigenvalue``, the match cannot see
     that direction v (a featureless corridor) and ICP's motion along v is noise. The estimate then
     keeps the seed's component along v and the covariance gets ``degenerate_sigma_m``^2 v v^T,
-    so in the factor graph odometry decides along v and ICP across it."""
+    so in the factor graph odometry decides along v and ICP across it.
+    ``tukey_c_m`` > 0: Tukey's robust kernel of that width [m] (module docstring)."""
     source_xy = np.asarray(source_xy, dtype=float).reshape(-1, 2)
     target_xy = np.asarray(target_xy, dtype=float).reshape(-1, 2)
     if len(source_xy) < 3 or len(target_xy) < 3:
@@ -133,10 +162,12 @@ def register_planar(
     source, target = to_o3d(source_xy), _cloud_with_normals(target_xy, target_normals_xy)
     M = _as_4x4(T_init)
     # coarse-to-fine: each stage starts from the previous one; the last distance is the strict one
-    for distance_m in np.atleast_1d(max_correspondence_m):
+    distances_m = np.atleast_1d(max_correspondence_m)
+    kernels_m = np.broadcast_to(np.asarray(tukey_c_m, dtype=float), distances_m.shape)
+    for distance_m, c_m in zip(distances_m, kernels_m, strict=True):
         result = _REG.registration_icp(
             source, target, float(distance_m), M,
-            _REG.TransformationEstimationPointToPlane(),
+            _estimation(float(c_m)),
             _REG.ICPConvergenceCriteria(max_iteration=max_iterations),
         )
         M = np.asarray(result.transformation)
@@ -152,7 +183,8 @@ def register_planar(
         d[:2] -= float(v @ d[:2]) * v
         T = compose(np.asarray(T_init, float), d)
     cov, rmse_m = point_to_plane_covariance(
-        source_xy, target_xy, target_normals_xy, T, pairs, sigma_floor_m, covariance_inflation
+        source_xy, target_xy, target_normals_xy, T, pairs, sigma_floor_m, covariance_inflation,
+        float(kernels_m[-1]),
     )
     if not (np.all(np.isfinite(cov)) and np.isfinite(rmse_m)):
         return IcpResult(T, np.eye(3) * 1e6, 0.0, np.inf, len(pairs))

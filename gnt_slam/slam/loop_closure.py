@@ -205,7 +205,8 @@ class LoopCloser:
             target_normals_xy=target.normals_xy, sigma_floor_m=ic.sigma_floor_m,
             covariance_inflation=ic.covariance_inflation,
             degeneracy_eigenvalue=ic.degeneracy_eigenvalue,
-            degenerate_sigma_m=ic.degenerate_sigma_m)
+            degenerate_sigma_m=ic.degenerate_sigma_m)  # least squares: seeded by the correlative
+        # search, and the fitness / RMSE gate below judges every pair
         overlap = overlap_fraction(points_j_xy, target_xy, result.T_target_source,
                                    cfg.overlap_radius_m, target.tree)
         verdict = self._verdict(result, overlap)

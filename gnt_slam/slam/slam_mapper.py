@@ -113,7 +113,8 @@ class SlamMapper(KeyframeMapperBase):
                                sigma_floor_m=c.sigma_floor_m,
                                covariance_inflation=c.covariance_inflation,
                                degeneracy_eigenvalue=c.degeneracy_eigenvalue,
-                               degenerate_sigma_m=c.degenerate_sigma_m)
+                               degenerate_sigma_m=c.degenerate_sigma_m,
+                               tukey_c_m=c.tukey_c_m)
 
     def _icp_good(self, result: IcpResult) -> bool:
         c = self.config.front_end.icp

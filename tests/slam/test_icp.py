@@ -90,3 +90,25 @@ def test_simulated_corridor_covariance_larger_along_corridor():
     a, b = laser.scan(world.start), laser.scan(compose(world.start, T_a_b))
     res = register_planar(b.points_robot_xy(), a.points_robot_xy(), T_a_b, 0.5)
     assert res.covariance[0, 0] > 4 * res.covariance[1, 1]
+
+
+def test_tukey_kernel_ignores_points_the_target_never_saw():
+    """A piece of wall only the source sees, 0.3-0.6 m in front of the target's wall,
+    pairs with that wall's plane inside the search distance: least squares is pulled off the
+    true pose, Tukey's biweight (weight 0 beyond c) is not."""
+    rng = np.random.default_rng(4)
+    target = _room(rng)
+    T_true = np.array([0.1, -0.05, np.radians(3.0)])
+    s = np.linspace(0.0, 1.0, 150)
+    unseen = np.column_stack([0.3 + 0.3 * s, 0.5 + 2.5 * s]) + rng.normal(0, 0.003, (150, 2))
+    T_source_target = between(T_true, np.zeros(3))
+    source = np.vstack([transform_points(T_source_target, target[::2]),
+                        transform_points(T_source_target, unseen)])
+    errs = {}
+    c_default = GntSlamConfig().slam.front_end.icp.tukey_c_m
+    for c in (0.0, c_default):
+        res = register_planar(source, target, np.zeros(3), [1.0, 0.5], 50, tukey_c_m=c)
+        e = between(T_true, res.T_target_source)
+        errs[c] = (np.hypot(*e[:2]), abs(np.degrees(e[2])))
+    assert errs[c_default][0] < 0.01 and errs[c_default][1] < 0.2
+    assert errs[0.0][0] > 0.05
