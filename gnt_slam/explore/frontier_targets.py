@@ -25,8 +25,8 @@ from scipy import ndimage
 
 from gnt_slam.explore.hidden import SpaceBehind, crop_layer
 from gnt_slam.planning.frontiers import Frontier
+from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
 
-_EIGHT = np.ones((3, 3), dtype=bool)
 _NEIGHBOURS_RC = np.array([[dr, dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1)])
 
 
@@ -41,7 +41,7 @@ def frontier_gain_m2(grid, frontier: Frontier, r_max_m: float,
     centre = grid.world_to_cell(np.asarray(frontier.nearest_xy).reshape(1, 2))[0]
     lo, hi = centre - n, centre + n + 1
     unknown = crop_layer(grid.open, lo, hi, True) & ~crop_layer(grid.known, lo, hi, False)
-    labels, _ = ndimage.label(unknown, structure=_EIGHT)
+    labels, _ = ndimage.label(unknown, structure=EIGHT_NEIGHBOURS)
     cells = (grid.world_to_cell(frontier.cells_xy)[:, None, :] + _NEIGHBOURS_RC - lo)
     cells = cells.reshape(-1, 2)
     inside = ((cells >= 0) & (cells < labels.shape)).all(axis=1)

@@ -120,8 +120,8 @@ class GntStrategy:
         self._frontier_goal: np.ndarray | None = None  # the frontier being driven to
         self._frontier_chosen_step = -(10**9)  # when it was chosen
         self._frontier_step = -(10**9)  # when the map's frontiers were last searched
-        self._frontiers: list[Frontier] = []  # the map's frontiers, searched at that step
-        self._frontier_gains: list[float] = []
+        # the map's frontiers, searched at that step, with their gains [m^2]
+        self._frontiers: list[tuple[Frontier, float]] = []
         self._claimed: list[SpaceBehind] = []  # space behind the candidate leaves' gaps
         self.frontier_fallback_steps = 0  # steps driven to a frontier
         self.leaves_closed_by = {"map": 0, "tree": 0, "unresolved": 0}
@@ -262,14 +262,12 @@ class GntStrategy:
         if self.search is None or self.tree.applies < self.config.warmup_steps:
             return []
         if fresh or ctx.step - self._frontier_step >= self.search.config.reselect_every_steps:
-            self._frontiers = self.search.frontiers(ctx)
-            self._frontier_gains = [frontier_gain_m2(ctx.grid, f, self._r_max_m, self._claimed)
-                                    for f in self._frontiers]
+            self._frontiers = [(f, frontier_gain_m2(ctx.grid, f, self._r_max_m, self._claimed))
+                               for f in self.search.frontiers(ctx)]
             self._frontier_step = ctx.step
         floor_m2 = self.config.chase.min_hidden_area_m2
         return [Candidate(-(k + 1), f.goal_xy, ctx.path_cost(f.goal_xy), max(gain_m2, floor_m2))
-                for k, (f, gain_m2) in enumerate(zip(self._frontiers, self._frontier_gains,
-                                                     strict=True))]
+                for k, (f, gain_m2) in enumerate(self._frontiers)]
 
     def _current_id(self, frontiers: list[Candidate]) -> int | None:
         """The id of the target in progress: its leaf, or the frontier candidate at the goal

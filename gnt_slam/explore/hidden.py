@@ -48,6 +48,7 @@ from scipy import ndimage
 
 from gnt_slam.gaps.types import Side, TrackedGap
 from gnt_slam.planning.grid_changes import BoxFootprint, CellChanges
+from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
 
 N_RAYS = 24
 SPAN_RAD = math.pi / 2
@@ -60,7 +61,6 @@ class HiddenRegion:
 
 
 NOTHING_HIDDEN = HiddenRegion(1.0, 0.0)
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     centre = grid.world_to_cell(t_xy.reshape(1, 2))[0]
     lo, hi = centre - n, centre + n + 1
     unknown = crop_layer(grid.open & ~grid.known, lo, hi, True)
-    labels, _ = ndimage.label(unknown, structure=_EIGHT)
+    labels, _ = ndimage.label(unknown, structure=EIGHT_NEIGHBOURS)
     # the far beam in window cells (row = y, col = x), clipped to the window
     a = centre - lo + 0.0
     b = a + np.clip((np.asarray(far_xy, float)[::-1] - t_xy[::-1]) / res, -n, n)
@@ -115,7 +115,7 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     box_hi = np.minimum(np.ceil(np.maximum(a, b) + k + 2).astype(int), labels.shape)
     box = np.s_[box_lo[0]:box_hi[0], box_lo[1]:box_hi[1]]
     free = crop_layer(grid.free, lo + box_lo - 1, lo + box_hi + 1, False)
-    touching = unknown[box] & ndimage.binary_dilation(free, _EIGHT)[1:-1, 1:-1]
+    touching = unknown[box] & ndimage.binary_dilation(free, EIGHT_NEIGHBOURS)[1:-1, 1:-1]
     cells = np.argwhere(touching) + box_lo
     ab = b - a
     t = np.clip(((cells - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)

@@ -12,10 +12,10 @@ import numpy as np
 from scipy import ndimage
 
 from gnt_slam.config import FrontierConfig
+from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
 from gnt_slam.planning.occupancy import OccupancyGrid
 from gnt_slam.planning.paths import DistanceField
 
-_EIGHT = np.ones((3, 3), dtype=bool)
 _NEIGHBOURS_RC = np.array([[dr, dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc])
 
 
@@ -68,7 +68,7 @@ def _reach_through_neighbours(grid: OccupancyGrid, field: DistanceField, cells_r
 def frontier_mask(grid: OccupancyGrid) -> np.ndarray:
     """Unknown cells with a known-free 8-neighbour."""
     unknown = grid.state == -1
-    return unknown & ndimage.binary_dilation(grid.free, structure=_EIGHT)
+    return unknown & ndimage.binary_dilation(grid.free, structure=EIGHT_NEIGHBOURS)
 
 
 def find_frontiers(
@@ -86,7 +86,7 @@ def find_frontiers(
     reach_m, via_rc = _reach_through_neighbours(grid, dist_field, cand_rc)
     mask = np.zeros(grid.shape, dtype=bool)
     mask[cand_rc[:, 0], cand_rc[:, 1]] = True
-    labels, n_labels = ndimage.label(mask, structure=_EIGHT)
+    labels, n_labels = ndimage.label(mask, structure=EIGHT_NEIGHBOURS)
     cell_label = labels[cand_rc[:, 0], cand_rc[:, 1]]
     counts = np.bincount(cell_label, minlength=n_labels + 1)
     reachable_labels = np.unique(cell_label[np.isfinite(reach_m)])

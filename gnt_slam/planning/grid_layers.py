@@ -22,7 +22,9 @@ from gnt_slam.config import PlanningConfig
 UNKNOWN = -1
 FREE = 0
 OCCUPIED = 100
-_EIGHT = np.ones((3, 3), dtype=bool)
+# the 3 x 3 structuring element of 8-neighbour connectivity (labels, dilation, closing)
+EIGHT_NEIGHBOURS = np.ones((3, 3), dtype=bool)
+EIGHT_NEIGHBOURS.setflags(write=False)
 _CLOSING_REACH_CELLS = 2  # dilation + erosion by a 3 x 3 structure
 _FULL_SHARE = 0.5  # a window larger than this share of the grid: recompute everything
 
@@ -35,7 +37,7 @@ def state_from_counts(hits: np.ndarray, passes: np.ndarray, config: PlanningConf
     free = seen & ~occupied
     if config.fill_free_holes:
         # one-cell unknown holes between beams that diverge at long range
-        free |= ndimage.binary_closing(free, structure=_EIGHT) & ~seen
+        free |= ndimage.binary_closing(free, structure=EIGHT_NEIGHBOURS) & ~seen
     state = np.full(hits.shape, UNKNOWN, dtype=np.int8)
     state[free] = FREE
     state[occupied] = OCCUPIED

@@ -16,13 +16,19 @@ import numpy as np
 from scipy import ndimage
 
 from gnt_slam.config import PlanningConfig
-from gnt_slam.planning.grid_layers import FREE, OCCUPIED, UNKNOWN, GridLayers, state_from_counts
+from gnt_slam.planning.grid_layers import (
+    EIGHT_NEIGHBOURS,
+    FREE,
+    OCCUPIED,
+    UNKNOWN,
+    GridLayers,
+    state_from_counts,
+)
 from gnt_slam.planning.raytrace import accumulate_counts, keyframe_bounds, lattice_extent
 from gnt_slam.slam.base import Keyframe
 
 log = logging.getLogger(__name__)
 
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 class OccupancyGrid:
@@ -148,7 +154,7 @@ class OccupancyGrid:
         """Connected components (8-neighbour) of the open cells. Unseen space a robot cannot
         get to or see into from such a place (the inside of a thick wall behind a hole in its
         mapped surface) lies in no component of the robot's."""
-        labels, _ = ndimage.label(self.open, structure=_EIGHT)
+        labels, _ = ndimage.label(self.open, structure=EIGHT_NEIGHBOURS)
         return labels
 
     def open_label_at(self, xy: np.ndarray) -> int:
@@ -319,7 +325,7 @@ class GridBuilder:
         ok = (ij[:, 0] >= 0) & (ij[:, 0] < w) & (ij[:, 1] >= 0) & (ij[:, 1] < h)
         mask = np.zeros(shape, dtype=bool)
         mask[ij[ok, 1], ij[ok, 0]] = True
-        return ndimage.binary_dilation(mask, structure=_EIGHT)
+        return ndimage.binary_dilation(mask, structure=EIGHT_NEIGHBOURS)
 
     def _reset(self) -> None:
         self.n_integrated = 0
