@@ -11,6 +11,10 @@ the test honest on real maps:
   rule) is given one more chance once nothing else is left: failures are often transient (a
   doorway seen narrow from afar, SLAM noise), and a permanent blacklist ends a run with rooms
   unseen. A place that fails again stays blacklisted, so this ends.
+
+If it ends that way -- reachable frontiers left in the map and the navigator has given up on
+every one -- the run is not complete: the robot could not get where its map says it can go
+(``given_up`` counts them, and the mission ends ``stuck``, not ``complete``).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ class FrontierSearch:
         self.config = config
         self.radius_m = radius_m  # a frontier goal this close to a reached one is the same
         self.reached_xy: list[np.ndarray] = []
+        self.given_up = 0  # reachable frontiers left, all blacklisted, at the last search
 
     def note_status(self, status: NavStatus, goal_xy: np.ndarray | None) -> None:
         """Call once a step with the navigator's status for the goal that was being driven to."""
@@ -54,4 +59,10 @@ class FrontierSearch:
         usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
         if not usable and frontiers and ctx.forgive_blacklist():
             usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
+        self.given_up = 0 if usable else len(frontiers)
         return usable
+
+    @property
+    def complete(self) -> bool:
+        """No frontier left at the last search (not merely none the navigator could reach)."""
+        return self.given_up == 0

@@ -37,6 +37,6 @@ class FrontierStrategy:
         self._last_choice_step = ctx.step
         if frontier is None:
             self.goal_xy = None
-            return Decision(None, done=True, complete=True)
+            return Decision(None, done=True, complete=self.search.complete)
         self.goal_xy = np.asarray(frontier.goal_xy, dtype=float)
         return Decision(self.goal_xy, target="frontier")

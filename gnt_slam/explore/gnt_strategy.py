@@ -328,8 +328,9 @@ class GntStrategy:
         complete when every leaf is primitive."""
         self.leaves_closed_by["unresolved"] = (len(self.tree.non_primitive_leaves())
                                                + len(self.tree.orphans))
-        complete = self.tree.is_complete() or self.search is not None
-        return Decision(None, done=True, complete=complete)
+        if self.search is not None:  # the map's word: no frontier left, not only blacklisted
+            return Decision(None, done=True, complete=self.search.complete)
+        return Decision(None, done=True, complete=self.tree.is_complete())
 
     def decide(self, ctx: DecisionContext) -> Decision:
         self._update_tree(ctx)  # 1
