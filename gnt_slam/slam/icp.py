@@ -140,7 +140,7 @@ def register_planar(
     covariance_inflation: float = 1.0,
     degeneracy_eigenvalue: float = 0.0,
     degenerate_sigma_m: float = 10.0,
-    tukey_c_m: float | list[float] = 0.0,
+    tukey_c_m: float = 0.0,
 ) -> IcpResult:
     """Point-to-plane ICP of ``source_xy`` (its own frame) onto ``target_xy``, seeded with
     ``T_init`` = T_target_source; returns the planar result and its covariance.
@@ -162,12 +162,10 @@ def register_planar(
     source, target = to_o3d(source_xy), _cloud_with_normals(target_xy, target_normals_xy)
     M = _as_4x4(T_init)
     # coarse-to-fine: each stage starts from the previous one; the last distance is the strict one
-    distances_m = np.atleast_1d(max_correspondence_m)
-    kernels_m = np.broadcast_to(np.asarray(tukey_c_m, dtype=float), distances_m.shape)
-    for distance_m, c_m in zip(distances_m, kernels_m, strict=True):
+    for distance_m in np.atleast_1d(max_correspondence_m):
         result = _REG.registration_icp(
             source, target, float(distance_m), M,
-            _estimation(float(c_m)),
+            _estimation(tukey_c_m),
             _REG.ICPConvergenceCriteria(max_iteration=max_iterations),
         )
         M = np.asarray(result.transformation)
@@ -184,7 +182,7 @@ def register_planar(
         T = compose(np.asarray(T_init, float), d)
     cov, rmse_m = point_to_plane_covariance(
         source_xy, target_xy, target_normals_xy, T, pairs, sigma_floor_m, covariance_inflation,
-        float(kernels_m[-1]),
+        tukey_c_m,
     )
     if not (np.all(np.isfinite(cov)) and np.isfinite(rmse_m)):
         return IcpResult(T, np.eye(3) * 1e6, 0.0, np.inf, len(pairs))
