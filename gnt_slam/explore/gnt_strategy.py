@@ -340,8 +340,9 @@ class GntStrategy:
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
         self._end_frontier(ctx)
-        if self.chase.target is None or ctx.events:
-            self._choose(ctx, gaps)  # 3: re-planned on tree events
+        idle = self.chase.target is None and self._frontier_goal is None
+        if idle or ctx.events:  # 3: re-planned on tree events; a frontier goal in progress
+            self._choose(ctx, gaps)  # is re-weighed when the tree changes or it is due again
         if self.chase.target is not None:
             return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
         if self._frontier_goal is not None:  # 4

@@ -234,8 +234,7 @@ class Navigator:
 
     def _replan(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
         self.replans += 1
-        field = self.distance_field(T_map_robot, grid)
-        goal_rc = field.snap_goal(self.goal_xy, self.config.goal_snap_radius_m)
+        field, goal_rc = self._goal_field(T_map_robot, grid)
         if goal_rc is None:
             log.debug("goal (%.2f, %.2f) unreachable", *self.goal_xy)
             return False
@@ -249,6 +248,21 @@ class Navigator:
             self._best_remaining_m = remaining_m
         self._bumped_replan = False
         return True
+
+    def _goal_field(self, T_map_robot: np.ndarray, grid: OccupancyGrid
+                    ) -> tuple[DistanceField, np.ndarray | None]:
+        """The distance field to plan on and the snapped goal cell: the field cut at
+        ``local_field_cost`` (the one the strategy's path costs used this step) when the goal
+        lies well inside it -- Dijkstra settles cells in cost order, so their costs and
+        predecessors are those of the full field -- else the full field. A goal nearby thus
+        costs a search over the robot's surroundings, not over the whole building."""
+        radius_m = self.config.goal_snap_radius_m
+        local = self.distance_field(T_map_robot, grid, limit=self.config.local_field_cost)
+        goal_rc = local.snap_goal(self.goal_xy, radius_m)
+        if goal_rc is not None and local.cost[goal_rc[0], goal_rc[1]] <= 0.5 * local.limit:
+            return local, goal_rc
+        field = self.distance_field(T_map_robot, grid)
+        return field, field.snap_goal(self.goal_xy, radius_m)
 
     def _oscillating(self, T_map_robot: np.ndarray, dt_s: float) -> bool:
         """True once the robot has stayed within oscillation_distance_m of one place for

@@ -160,3 +160,24 @@ def test_navigator_oscillation_check_gives_up_a_goal_it_circles_in_one_place(
         statuses.append(nav.step(T, grid, DT_S).status)
     assert statuses[:n - 1] == [NavStatus.MOVING] * (n - 1)
     assert NavStatus.STUCK in statuses[n - 1:]
+
+
+
+@pytest.mark.parametrize("limit", [4.0, 40.0])
+def test_replan_on_a_cut_field_gives_the_full_fields_path(scene, planning_config,
+                                                          robot_config, limit):
+    """A goal well inside the cost limit is planned on the cut Dijkstra (its cells settle in
+    cost order, so the path is the full field's); a goal beyond it on the full field."""
+    grid = _walled_room_grid(scene, planning_config)
+    T = np.array([2.0, 2.0, 0.0])
+    goal_xy = np.array([8.0, 2.0])  # round the wall
+    config = planning_config.model_copy(update={"local_field_cost": limit})
+    full = Navigator(config, robot_config).distance_field(T, grid)
+    full_rc = full.snap_goal(goal_xy, config.goal_snap_radius_m)
+    nav = Navigator(config, robot_config)
+    nav.set_goal(goal_xy)
+    field, goal_rc = nav._goal_field(T, grid)
+    assert full.cost[full_rc[0], full_rc[1]] > 10.0  # 4 m is short of it, 40 m well past it
+    assert field.limit == (np.inf if limit == 4.0 else limit)
+    np.testing.assert_array_equal(goal_rc, full_rc)
+    np.testing.assert_array_equal(field.path_to_cell(goal_rc), full.path_to_cell(full_rc))
