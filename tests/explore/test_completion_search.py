@@ -7,23 +7,9 @@ from gnt_slam.config import FrontierConfig, PlanningConfig
 from gnt_slam.explore.base import DecisionContext
 from gnt_slam.explore.completion import FrontierSearch
 from gnt_slam.planning.navigator import NavStatus
-from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from gnt_slam.planning.paths import DistanceField
 
-RES_M = 0.1
 ROBOT_XY = np.array([4.0, 2.0])
-
-
-def _grid(with_pocket: bool) -> OccupancyGrid:
-    """A seen 6 x 4 m walled room; with_pocket: an unseen pocket through its top wall."""
-    state = np.full((90, 90), UNKNOWN, dtype=np.int8)
-    state[9:52, 9:72] = OCCUPIED
-    state[10:50, 10:70] = FREE
-    if with_pocket:
-        state[49:72, 19:52] = OCCUPIED
-        state[50:70, 20:50] = UNKNOWN
-        state[49:51, 29:41] = UNKNOWN
-    return OccupancyGrid(state, np.zeros(2), RES_M, 0.3)
 
 
 def _ctx(grid, blacklisted: bool) -> DecisionContext:
@@ -36,15 +22,15 @@ def _ctx(grid, blacklisted: bool) -> DecisionContext:
         forgive_blacklist=lambda: True)
 
 
-def test_no_frontier_left_is_complete():
+def test_no_frontier_left_is_complete(walled_room):
     search = FrontierSearch(FrontierConfig(), 0.5)
-    assert search.next_frontier(_ctx(_grid(with_pocket=False), blacklisted=False)) is None
+    assert search.next_frontier(_ctx(walled_room(with_pocket=False), blacklisted=False)) is None
     assert search.complete and search.given_up == 0
 
 
-def test_a_frontier_left_that_the_navigator_gave_up_on_is_not_complete():
+def test_a_frontier_left_that_the_navigator_gave_up_on_is_not_complete(walled_room):
     search = FrontierSearch(FrontierConfig(), 0.5)
-    grid = _grid(with_pocket=True)
+    grid = walled_room(with_pocket=True)
     assert search.next_frontier(_ctx(grid, blacklisted=False)) is not None
     assert search.complete  # a usable frontier: the search goes on, nothing given up
     assert search.next_frontier(_ctx(grid, blacklisted=True)) is None  # nothing to go to ...

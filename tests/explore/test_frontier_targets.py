@@ -6,22 +6,10 @@ from gnt_slam.config import FrontierConfig, PlanningConfig
 from gnt_slam.explore.frontier_targets import frontier_gain_m2
 from gnt_slam.explore.hidden import SpaceBehind
 from gnt_slam.planning.frontiers import find_frontiers
-from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from gnt_slam.planning.occupancy import UNKNOWN
 from gnt_slam.planning.paths import DistanceField
 
 RES_M = 0.1
-
-
-def _room_with_pocket():
-    """A seen 6 x 4 m room (x 1-7, y 1-5) and, through a 1.2 m opening in its top wall, an
-    unseen 3 x 2 m pocket (x 2-5, y 5-7) walled on its other sides. Outside the walls: unknown."""
-    state = np.full((90, 90), UNKNOWN, dtype=np.int8)
-    state[9:52, 9:72] = OCCUPIED
-    state[10:50, 10:70] = FREE
-    state[49:72, 19:52] = OCCUPIED  # the pocket's walls ...
-    state[50:70, 20:50] = UNKNOWN  # ... round its unseen inside
-    state[49:51, 29:41] = UNKNOWN  # the opening, x 2.9-4.1
-    return OccupancyGrid(state, np.zeros(2), RES_M, 0.3)
 
 
 def _pocket_frontier(grid):
@@ -31,8 +19,8 @@ def _pocket_frontier(grid):
     return frontiers[0]
 
 
-def test_a_frontier_is_worth_the_unknown_open_space_behind_it():
-    grid = _room_with_pocket()
+def test_a_frontier_is_worth_the_unknown_open_space_behind_it(walled_room):
+    grid = walled_room()
     gain = frontier_gain_m2(grid, _pocket_frontier(grid), 8.0)
     # the open part of the pocket: cells farther than the lethal radius from its walls
     open_cells = (grid.open & (grid.state == UNKNOWN))[50:70, 20:50].sum()
@@ -41,8 +29,8 @@ def test_a_frontier_is_worth_the_unknown_open_space_behind_it():
     assert gain < 6.0  # never the outside of the building, nor the pocket's wall cells
 
 
-def test_space_a_leaf_claims_is_not_counted_again_for_a_frontier():
-    grid = _room_with_pocket()
+def test_space_a_leaf_claims_is_not_counted_again_for_a_frontier(walled_room):
+    grid = walled_room()
     frontier = _pocket_frontier(grid)
     whole = frontier_gain_m2(grid, frontier, 8.0)
     left = np.zeros((20, 15), dtype=bool)  # a leaf claims the pocket's left half, x 2-3.5
