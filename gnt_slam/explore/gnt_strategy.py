@@ -279,6 +279,17 @@ class GntStrategy:
                 return c.gap_id
         return None
 
+    def _choice_due(self, ctx: DecisionContext) -> bool:
+        """Nothing chased; or the tree changed (the tour is re-planned on tree events). A
+        frontier that competed with the leaves is re-weighed only then (or when due again,
+        ``_end_frontier``): between events the candidates are the same and only the robot's
+        distances to them change. A frontier taken as the fallback gives way to the first leaf
+        that can be chased, so it is looked for every step."""
+        if self.chase.target is not None:
+            return bool(ctx.events)
+        fallback = self._frontier_goal is not None and not self.config.chase.frontiers
+        return self._frontier_goal is None or bool(ctx.events) or fallback
+
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
         """A target in progress is only replaced by a better one (the policy's hysteresis),
         never dropped because its leaf left the candidates for a step (crossed, or its path
@@ -340,9 +351,8 @@ class GntStrategy:
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
         self._end_frontier(ctx)
-        idle = self.chase.target is None and self._frontier_goal is None
-        if idle or ctx.events:  # 3: re-planned on tree events; a frontier goal in progress
-            self._choose(ctx, gaps)  # is re-weighed when the tree changes or it is due again
+        if self._choice_due(ctx):
+            self._choose(ctx, gaps)  # 3
         if self.chase.target is not None:
             return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
         if self._frontier_goal is not None:  # 4

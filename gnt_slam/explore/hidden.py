@@ -166,9 +166,10 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
     """Bool (N,): the points a robot at ``from_xy`` cannot see for a wall of the grid: the
     ray to the point meets an occupied cell more than a cell before it. Rays are marched
     (half-cell steps) along angular bins a cell wide at ``r_max``, one ray per bin the points
-    fall in."""
+    fall in, each as far as its farthest point."""
     res = grid.resolution_m
-    rel = np.asarray(points_xy, float).reshape(-1, 2) - np.asarray(from_xy, float)[:2]
+    from_xy = np.asarray(from_xy, float)[:2]
+    rel = np.asarray(points_xy, float).reshape(-1, 2) - from_xy
     if len(rel) == 0:
         return np.zeros(0, dtype=bool)
     dist_m = np.hypot(rel[:, 0], rel[:, 1])
@@ -179,10 +180,16 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
     np.maximum.at(reach_m, inverse, dist_m)
     theta = (bins + 0.5) / n_bins * 2.0 * math.pi - math.pi
     radii = np.arange(2.0 * res, reach_m.max() + res, 0.5 * res)
-    dirs = np.column_stack([np.cos(theta), np.sin(theta)])
-    ray_xy = np.asarray(from_xy, float)[:2] + radii[None, :, None] * dirs[:, None, :]
-    wall = grid.occupied_mask(ray_xy.reshape(-1, 2)).reshape(len(bins), -1)
-    wall &= radii[None, :] <= reach_m[:, None]
+    # the cell of every sample (bins, radii), column and row apart, as world_to_cell computes
+    # it; only samples inside the grid and within their ray's reach are looked up
+    col = np.floor((from_xy[0] + radii[None, :] * np.cos(theta)[:, None]
+                    - grid.origin_xy[0]) / res)
+    row = np.floor((from_xy[1] + radii[None, :] * np.sin(theta)[:, None]
+                    - grid.origin_xy[1]) / res)
+    h, w = grid.shape
+    wall = (col >= 0) & (col < w) & (row >= 0) & (row < h) & (radii[None, :] <= reach_m[:, None])
+    b, k = np.nonzero(wall)
+    wall[b, k] = grid.occupied[row[b, k].astype(np.intp), col[b, k].astype(np.intp)]
     first_m = np.where(wall.any(axis=1), radii[wall.argmax(axis=1)], np.inf)
     return dist_m > first_m[inverse] + res
 
