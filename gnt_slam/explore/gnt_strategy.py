@@ -280,15 +280,12 @@ class GntStrategy:
         return None
 
     def _choice_due(self, ctx: DecisionContext) -> bool:
-        """Nothing chased; or the tree changed (the tour is re-planned on tree events). A
-        frontier that competed with the leaves is re-weighed only then (or when due again,
-        ``_end_frontier``): between events the candidates are the same and only the robot's
-        distances to them change. A frontier taken as the fallback gives way to the first leaf
-        that can be chased, so it is looked for every step."""
-        if self.chase.target is not None:
-            return bool(ctx.events)
-        fallback = self._frontier_goal is not None and not self.config.chase.frontiers
-        return self._frontier_goal is None or bool(ctx.events) or fallback
+        """No leaf chased (idle, or driving to a frontier), or the tree changed: the tour is
+        re-planned on tree events, and a frontier goal is weighed against the candidates every
+        step. (Weighing a frontier goal only on tree events, to save the path costs, let the
+        robot on bham_cs_lg seed 0 drive 150 m without seeing anything new and hit the step
+        cap: between events a leaf can become chaseable or cheaper without any event.)"""
+        return self.chase.target is None or bool(ctx.events)
 
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
         """A target in progress is only replaced by a better one (the policy's hysteresis),
