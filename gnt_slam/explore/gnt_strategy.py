@@ -284,7 +284,7 @@ class GntStrategy:
         re-planned on tree events, and a frontier goal is weighed against the candidates every
         step. (Weighing a frontier goal only on tree events, to save the path costs, let the
         robot on bham_cs_lg seed 0 drive 150 m without seeing anything new and hit the step
-        cap: between events a leaf can become chaseable or cheaper without any event.)"""
+        cap.)"""
         return self.chase.target is None or bool(ctx.events)
 
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
