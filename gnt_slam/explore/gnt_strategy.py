@@ -279,14 +279,6 @@ class GntStrategy:
                 return c.gap_id
         return None
 
-    def _choice_due(self, ctx: DecisionContext) -> bool:
-        """No leaf chased (idle, or driving to a frontier), or the tree changed: the tour is
-        re-planned on tree events, and a frontier goal is weighed against the candidates every
-        step. (Weighing a frontier goal only on tree events, to save the path costs, let the
-        robot on bham_cs_lg seed 0 drive 150 m without seeing anything new and hit the step
-        cap.)"""
-        return self.chase.target is None or bool(ctx.events)
-
     def _choose(self, ctx: DecisionContext, gaps: dict[int, TrackedGap]) -> None:
         """A target in progress is only replaced by a better one (the policy's hysteresis),
         never dropped because its leaf left the candidates for a step (crossed, or its path
@@ -348,8 +340,11 @@ class GntStrategy:
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
         self._end_frontier(ctx)
-        if self._choice_due(ctx):
-            self._choose(ctx, gaps)  # 3
+        # 3: re-planned on tree events; a frontier goal is weighed against the candidates every
+        # step (weighing it only on tree events let bham_cs_lg seed 0 drive 150 m without new
+        # coverage and hit the step cap)
+        if self.chase.target is None or ctx.events:
+            self._choose(ctx, gaps)
         if self.chase.target is not None:
             return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
         if self._frontier_goal is not None:  # 4
