@@ -180,16 +180,13 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
     np.maximum.at(reach_m, inverse, dist_m)
     theta = (bins + 0.5) / n_bins * 2.0 * math.pi - math.pi
     radii = np.arange(2.0 * res, reach_m.max() + res, 0.5 * res)
-    # the cell of every sample (bins, radii), column and row apart, as world_to_cell computes
-    # it; only samples inside the grid and within their ray's reach are looked up
-    col = np.floor((from_xy[0] + radii[None, :] * np.cos(theta)[:, None]
-                    - grid.origin_xy[0]) / res)
-    row = np.floor((from_xy[1] + radii[None, :] * np.sin(theta)[:, None]
-                    - grid.origin_xy[1]) / res)
-    h, w = grid.shape
-    wall = (col >= 0) & (col < w) & (row >= 0) & (row < h) & (radii[None, :] <= reach_m[:, None])
+    # the cell of every sample (bins, radii); only samples inside the grid and within their
+    # ray's reach are looked up
+    row, col, wall = grid.cells_of(from_xy[0] + radii[None, :] * np.cos(theta)[:, None],
+                                   from_xy[1] + radii[None, :] * np.sin(theta)[:, None])
+    wall &= radii[None, :] <= reach_m[:, None]
     b, k = np.nonzero(wall)
-    wall[b, k] = grid.occupied[row[b, k].astype(np.intp), col[b, k].astype(np.intp)]
+    wall[b, k] = grid.occupied[row[b, k], col[b, k]]
     first_m = np.where(wall.any(axis=1), radii[wall.argmax(axis=1)], np.inf)
     return dist_m > first_m[inverse] + res
 

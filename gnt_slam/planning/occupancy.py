@@ -105,6 +105,17 @@ class OccupancyGrid:
         col_row = np.floor((points_xy - self.origin_xy) / self.resolution_m).astype(np.int64)
         return col_row[:, ::-1]
 
+    def cells_of(self, x_m: np.ndarray, y_m: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows, cols (intp) and in-bounds mask of map-frame coordinates given apart, of any
+        shape (world_to_cell's arithmetic without stacking them into points); rows and cols
+        are only meaningful where the mask is True."""
+        col = np.floor((x_m - self.origin_xy[0]) / self.resolution_m)
+        row = np.floor((y_m - self.origin_xy[1]) / self.resolution_m)
+        h, w = self.shape
+        inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+        return row.astype(np.intp), col.astype(np.intp), inside
+
     def cell_to_world(self, cells_rc: np.ndarray) -> np.ndarray:
         """(N, 2) cells [row, col] to (N, 2) map-frame cell centres."""
         cells_rc = np.asarray(cells_rc).reshape(-1, 2)
