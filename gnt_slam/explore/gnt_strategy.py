@@ -120,6 +120,7 @@ class GntStrategy:
         self._frontier_goal: np.ndarray | None = None  # the frontier being driven to
         self._frontier_chosen_step = -(10**9)  # when it was chosen
         self._frontier_step = -(10**9)  # when the map's frontiers were last searched
+        self._choice_grid: tuple[int, int] | None = None  # (epoch, version) of the last choice
         # the map's frontiers, searched at that step, with their gains [m^2]
         self._frontiers: list[tuple[Frontier, float]] = []
         self._claimed: list[SpaceBehind] = []  # space behind the candidate leaves' gaps
@@ -340,11 +341,15 @@ class GntStrategy:
         if self.chase.target is not None:  # 2
             self._end_finished_chase(ctx, gaps)
         self._end_frontier(ctx)
-        # 3: re-planned on tree events; a frontier goal is weighed against the candidates every
-        # step (weighing it only on tree events let bham_cs_lg seed 0 drive 150 m without new
-        # coverage and hit the step cap)
-        if self.chase.target is None or ctx.events:
+        # 3: re-planned on tree events; a frontier goal is weighed against the candidates
+        # again whenever the map changed (weighing it only on tree events let bham_cs_lg seed
+        # 0 drive 150 m without new coverage and hit the step cap): between two grids only
+        # the robot's position changes the weights, by at most a keyframe's travel
+        map_changed = (ctx.grid.epoch, ctx.grid.version) != self._choice_grid
+        if ctx.events or (self.chase.target is None
+                          and (self._frontier_goal is None or map_changed)):
             self._choose(ctx, gaps)
+            self._choice_grid = (ctx.grid.epoch, ctx.grid.version)
         if self.chase.target is not None:
             return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
         if self._frontier_goal is not None:  # 4

@@ -243,7 +243,9 @@ class HiddenRegionJudge:
     the same tangent point and viewpoint) stays valid while no cell of the window it read
     (its footprint: the tangent point +- r_max) changed in a later grid
     (``planning.grid_changes``): exactly the answer a recomputation would give, at the cost
-    of a look-up."""
+    of a look-up. On one grid a gap is judged again only when its tangent point or the
+    viewpoint moved more than the key's quarter metre since it was last judged (not whenever
+    either crosses a quantisation boundary): what a gap hides changes with the map."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float, shadow: bool = True):
         self.r_max_m = r_max_m
@@ -254,12 +256,14 @@ class HiddenRegionJudge:
                                        SpaceBehind]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
+        # per gap: the grid version it was last judged on, its inputs, the answer
+        self._latest: dict[int, tuple[int, np.ndarray, HiddenRegion, SpaceBehind]] = {}
 
     def start_step(self, grid, robot_xy: np.ndarray) -> None:
         """Call once a step with the current grid and robot position."""
         epoch = getattr(grid, "epoch", None)
         if epoch != self._epoch:
-            self._epoch, self._cache = epoch, {}
+            self._epoch, self._cache, self._latest = epoch, {}, {}
         self._robot_xy = np.asarray(robot_xy, dtype=float)[:2]
         self._unseen = grid.unseen_reachable(grid.open_label_at(self._robot_xy))
         # the layers a sweep reads, and what they read outside the grid: unknown, open
@@ -279,15 +283,22 @@ class HiddenRegionJudge:
         # the key is quantised (half a grid cell for the gap, a quarter metre for the robot)
         q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
         key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
+        latest = self._latest.get(gap.id)
+        if (latest is not None and latest[0] == grid.version
+                and float(np.hypot(*(gap.mean_xy - latest[1][:2]))) <= q_robot
+                and float(np.hypot(*(from_xy[:2] - latest[1][2:]))) <= q_robot):
+            # judged on this grid from (nearly) here already: what the gap hides changes
+            # with the map
+            return latest[2], latest[3]
         hit = self._cache.get(key)
         inputs = (*gap.mean_xy, *from_xy[:2])
         if hit is not None:
             version, region, footprint, hit_inputs, behind = hit
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
-            if version == grid.version or far:
-                return region, behind
-            # the same sweep (a leaf judged from its last sighting) over unchanged cells
-            if hit_inputs == inputs and not self._changed(grid, version, footprint):
+            if version == grid.version or far or (
+                    # the same sweep (a leaf judged from its last sighting) over unchanged cells
+                    hit_inputs == inputs and not self._changed(grid, version, footprint)):
+                self._latest[gap.id] = (grid.version, np.array(inputs), region, behind)
                 return region, behind
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
         behind = space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
@@ -295,6 +306,7 @@ class HiddenRegionJudge:
                         unseen_mask=self._unseen, behind=behind, shadow=self.shadow)
         self._cache[key] = (grid.version, region,
                             self._changes.box(behind.lo_rc, behind.hi_rc), inputs, behind)
+        self._latest[gap.id] = (grid.version, np.array(inputs), region, behind)
         return region, behind
 
     def _changed(self, grid, version: int, footprint: BoxFootprint) -> bool:
