@@ -20,7 +20,7 @@ from gnt_slam.config import GntSlamConfig  # noqa: E402
 from gnt_slam.eval.log_slam import process_log  # noqa: E402
 
 DEFAULT_LOG = Path(__file__).resolve().parents[1].parent / "shared/data/mit-csail.clf"
-STAGES = ("icp", "isam2", "loop_search", "map_update")
+STAGES = ("icp", "icp_retry", "isam2", "loop_search", "map_update")
 
 
 def main() -> None:

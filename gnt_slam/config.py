@@ -110,6 +110,10 @@ class FrontEndConfig(_Section):
     voxel_size_m: float = Field(0.05, gt=0.0)  # keyframe scans and the map are voxelised [m]
     submap_keyframes: int = Field(4, ge=1)  # ICP target: the last N keyframes
     map_revoxelise_every: int = Field(10, ge=1)  # incremental map: re-voxelise every N keyframes
+    # an ICP result the checks reject is retried from the best pose of a correlative search
+    # over a window from standing still to the odometry's prediction, widened by this many of
+    # its standard deviations (slam_mapper: wheel slip); 0: no retry [-]
+    retry_window_sigmas: float = Field(3.0, ge=0.0)
     icp: IcpConfig = IcpConfig()
 
 

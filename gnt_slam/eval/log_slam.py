@@ -180,6 +180,7 @@ def run_log_slam(log_path, out_dir, config_path=None, max_scans=None, progress=T
         "loop_closures_accepted": slam.stats.loop_closures_accepted,
         "loop_closures_rejected": slam.stats.loop_closures_rejected,
         "icp_fallbacks": slam.stats.icp_fallbacks,
+        "icp_retries": slam.stats.icp_retries,
         "map_rebuilds": slam.stats.map_rebuilds,
         "map_points": len(slam.point_map),
         "odometry_noise_scale": round(float(slam.odometry_noise.scale), 3),

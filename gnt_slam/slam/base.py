@@ -49,7 +49,8 @@ class GraphEdge:
 @dataclass
 class MapperStats:
     keyframes: int = 0
-    icp_fallbacks: int = 0
+    icp_fallbacks: int = 0  # keyframes whose increment is odometry's alone
+    icp_retries: int = 0  # rejected ICP results the correlative retry replaced (slam_mapper)
     loop_closures_accepted: int = 0
     loop_closures_rejected: int = 0
     loop_closures_injected: int = 0  # false closures added by fault injection (not accepted)

@@ -2,8 +2,9 @@
 
 One keyframe step reads as its stages:
   1. predict the new pose from odometry since the last keyframe;
-  2. register the scan by ICP onto a submap of the last few keyframes (fallback: odometry),
-     and update the odometry noise scale from the increment (slam/odometry_noise.py);
+  2. register the scan by ICP onto a submap of the last few keyframes, and update the
+     odometry noise scale from the increment (slam/odometry_noise.py); a result the checks
+     reject is retried from a correlative search, else odometry alone carries the step;
   3. add the pose and its BetweenFactorPose2 to iSAM2 and update;
   4. place recognition + correlative verification + pairwise consistency (loop_closure.py);
   5. accepted closures enter as robust factors; a large correction runs a batch GNC
@@ -23,11 +24,13 @@ from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.scan import LaserScan
 from gnt_slam.slam.base import EdgeKind, Keyframe
 from gnt_slam.slam.consistency import Closure
+from gnt_slam.slam.correlative import LikelihoodGrid, match
 from gnt_slam.slam.icp import IcpResult, register_planar
 from gnt_slam.slam.loop_closure import LoopCloser
 from gnt_slam.slam.map_builder import transform_many
 from gnt_slam.slam.mappers import KeyframeMapperBase
 from gnt_slam.slam.odometry_noise import OdometryNoiseEstimator
+from gnt_slam.slam.point_map import voxel_downsample
 from gnt_slam.slam.pose_graph import PoseGraph
 
 log = logging.getLogger(__name__)
@@ -78,6 +81,14 @@ class SlamMapper(KeyframeMapperBase):
         cov_odom = self.odometry_noise.covariance(T_i_j_odom)
         T_map_i = self.keyframes[i].T_map_robot
         icp_ok = self._icp_good(result) and self._icp_agrees(result, T_i_j_odom, cov_odom)
+        if not icp_ok and self.config.front_end.retry_window_sigmas > 0.0:
+            with self._timed("icp_retry"):
+                retry, unambiguous = self._register_correlative(points_robot_xy, T_i_j_odom,
+                                                                cov_odom)
+            if retry is not None and self._icp_good(retry) and (
+                    unambiguous or self._icp_agrees(retry, T_i_j_odom, cov_odom)):
+                result, icp_ok = retry, True
+                self.stats.icp_retries += 1
         # stage 3: back end. Odometry and ICP are independent measurements of the same increment:
         # both enter as factors and iSAM2 fuses them (along a corridor ICP's covariance is large
         # and odometry decides; across it and in rotation ICP dominates).
@@ -115,6 +126,42 @@ class SlamMapper(KeyframeMapperBase):
                                degeneracy_eigenvalue=c.degeneracy_eigenvalue,
                                degenerate_sigma_m=c.degenerate_sigma_m,
                                tukey_c_m=c.tukey_c_m)
+
+    def _register_correlative(self, points_robot_xy: np.ndarray, T_i_j_odom: np.ndarray,
+                              cov_odom: np.ndarray) -> tuple[IcpResult | None, bool]:
+        """ICP from the best pose of a correlative search (Olson, ICRA 2009;
+        slam/correlative.py) on the submap's likelihood grid, and whether that best pose is
+        unambiguous (its score beats the second peak by ``csm_min_evidence_points``, the loop
+        verifier's test).
+
+        The search window runs from standing still to the odometry's prediction, widened by
+        ``retry_window_sigmas`` of the odometry's standard deviations: wheels that slip (fr079:
+        eight keyframes of 0.42 m forward while the scans say the robot stood) make the
+        odometry the wrong one of the two, and the chi-square gate against it then rejects the
+        right scan match. An exhaustive search is not caught by ICP's local minima, so an
+        unambiguous best pose is accepted however far it lies from the prediction (scan
+        matching as the odometry source, as in Cartographer's local SLAM, Hess et al. 2016);
+        an ambiguous one (a corridor, a crowd) only when it agrees with the odometry. None
+        when the scan or the submap has no point to match."""
+        i = len(self.keyframes) - 1
+        fe, lc = self.config.front_end, self.config.loop_closure
+        target_xy = self._submap(range(max(0, i - fe.submap_keyframes + 1), i + 1), i)
+        if len(target_xy) == 0 or len(points_robot_xy) == 0:
+            return None, False
+        n_sd = fe.retry_window_sigmas * np.sqrt(np.diag(cov_odom))
+        window_xy_m = float(np.hypot(*T_i_j_odom[:2]) + n_sd[:2].max())
+        window_theta_rad = float(abs(T_i_j_odom[2]) + n_sd[2])
+        grid = LikelihoodGrid.from_points(target_xy, lc.csm_resolution_m, lc.csm_sigma_m,
+                                          lc.csm_coarse_cells, window_xy_m)
+        query_xy = voxel_downsample(points_robot_xy, lc.csm_query_voxel_m)
+        query_xy = query_xy[::max(1, int(np.ceil(len(query_xy) / lc.csm_max_points)))]
+        best = match(grid, query_xy, T_i_j_odom, window_xy_m, window_theta_rad,
+                     lc.csm_theta_step_rad, max_blocks=lc.csm_max_blocks,
+                     exclusion_m=lc.correspondence_m,
+                     second_margin=lc.csm_min_evidence_points / len(query_xy))
+        evidence = (best.score - best.second_score) * len(query_xy)
+        unambiguous = best.score >= lc.csm_min_score and evidence >= lc.csm_min_evidence_points
+        return self._register_to_submap(points_robot_xy, best.T_target_source), unambiguous
 
     def _icp_good(self, result: IcpResult) -> bool:
         c = self.config.front_end.icp

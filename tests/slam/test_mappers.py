@@ -107,3 +107,30 @@ def test_keyframe_map_added_after_a_pending_rebuild_is_placed_by_its_pose():
     a, b = lazy.point_map.points_xy, eager.point_map.points_xy
     assert lazy.rebuilds == 1 and len(a) == len(b)
     np.testing.assert_allclose(np.sort(a, axis=0), np.sort(b, axis=0))
+
+
+@pytest.mark.parametrize("retry_window_sigmas", [3.0, 0.0])
+def test_wheel_slip_follows_the_scans_with_the_correlative_retry(retry_window_sigmas):
+    """Odometry reports 1.2 m forward while the robot stands still (wheels slipping). The
+    chi-square gate against the odometry rejects the scan matches; the correlative retry over
+    the window from standing still to the prediction finds the unambiguous true increment, so
+    the estimate stays with the scans. Without the retry odometry carries the estimate."""
+    cfg = GntSlamConfig().slam
+    cfg.front_end.retry_window_sigmas = retry_window_sigmas
+    m = SlamMapper(cfg, 8.0)
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    T_true = np.array([1.0, 2.0, 0.0])
+    for _ in range(12):  # a good start: odometry and scans agree
+        m.update(LaserScan(_box_ranges(T_true, angles), angles, 8.0), T_true)
+        T_true = compose(T_true, np.array([0.1, 0.0, 0.0]))
+    T_odom = T_true.copy()
+    for _ in range(13):  # the wheels turn, the robot stays
+        T_odom = compose(T_odom, np.array([0.1, 0.0, 0.0]))
+        m.update(LaserScan(_box_ranges(T_true, angles), angles, 8.0), T_odom)
+    error_m = float(np.hypot(*(m.keyframes[-1].T_map_robot[:2] - T_true[:2])))
+    if retry_window_sigmas > 0.0:
+        assert m.stats.icp_retries >= 3 and m.stats.icp_fallbacks == 0
+        assert error_m < 0.1  # of 1.2 m slipped (the odometry factor still pulls a little)
+    else:
+        assert m.stats.icp_retries == 0 and m.stats.icp_fallbacks >= 3
+        assert error_m > 0.8
