@@ -191,7 +191,9 @@ class Navigator:
         if self._backup_s > 1e-9:  # (5 x 0.2 s leaves 1e-17 s of float residue)
             self._backup_s -= dt_s
             self._since_progress_s += dt_s
-            return NavCommand(-self.config.backup_speed_mps, 0.0, NavStatus.MOVING)
+            if self._clear_behind(T_map_robot, grid, dt_s):
+                return NavCommand(-self.config.backup_speed_mps, 0.0, NavStatus.MOVING)
+            self._backup_s = 0.0  # a wall of the map behind: no further back
         if self._goal_bumps >= self.config.max_bumps_per_goal:
             log.info("gave up goal (%.2f, %.2f) after %d contacts", *self.goal_xy,
                      self._goal_bumps)
@@ -217,6 +219,18 @@ class Navigator:
                 self.bumped()
                 return NavCommand(0.0, omega_radps, NavStatus.MOVING, blocked=True)
         return NavCommand(v_mps, omega_radps, NavStatus.MOVING)
+
+    def _clear_behind(self, T_map_robot: np.ndarray, grid: OccupancyGrid, dt_s: float) -> bool:
+        """The next two back-up steps keep the robot clear of the walls of its map: clearance
+        above radius + ``safety_margin_m``, or at least today's (backing away from the
+        obstacle that stopped it). The laser looks forward, so reversing is blind but for the
+        map; Nav2's BackUp behaviour checks its costmap along the motion the same way."""
+        heading = np.array([np.cos(T_map_robot[2]), np.sin(T_map_robot[2])])
+        step_m = self.config.backup_speed_mps * dt_s
+        poses_xy = T_map_robot[:2] - np.outer([0.0, step_m, 2.0 * step_m], heading)
+        now_m, *behind_m = grid.clearance_at(poses_xy)
+        safe_m = self.controller.robot.radius_m + self.config.safety_margin_m
+        return all(c > safe_m or c >= now_m for c in behind_m)
 
     def _in_narrow_passage(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> bool:
         """The robot, or the point a robot radius ahead of it, is in a narrow-passage cell."""

@@ -145,6 +145,25 @@ def test_navigator_gives_a_goal_up_after_max_bumps_backing_up_is_no_progress(
     assert nav.is_blacklisted(goal_xy)
 
 
+def test_the_backup_recovery_does_not_reverse_into_a_wall_of_the_map(
+        scene, planning_config, robot_config):
+    """The laser looks forward: backing up after a contact is blind but for the map, so the
+    recovery stops where the map's wall behind the robot comes within radius + margin, and
+    backs away freely from the obstacle in front."""
+    grid = _walled_room_grid(scene, planning_config)  # the west wall at x = 0.05 m
+    nav = Navigator(planning_config, robot_config)
+    nav.set_goal(np.array([8.0, 2.0]))
+    T = np.array([0.05 + robot_config.radius_m + planning_config.safety_margin_m + 0.03,
+                  2.0, 0.0])  # facing east, the wall 3 cm beyond the safe distance behind
+    nav.step(T, grid, DT_S)
+    nav.bumped()
+    first = nav.step(T, grid, DT_S)
+    assert first.v_mps >= 0.0 and nav.bumps == 1
+    T_facing_wall = np.array([T[0], 2.0, np.pi])  # the wall ahead: backing away from it
+    nav.bumped()
+    assert nav.step(T_facing_wall, grid, DT_S).v_mps < 0.0
+
+
 def test_navigator_oscillation_check_gives_up_a_goal_it_circles_in_one_place(
         scene, planning_config, robot_config):
     """Progress along the path can be gamed by replans; staying within
