@@ -54,8 +54,9 @@ def draw_pose_graph_on_axes(ax, poses_map: np.ndarray, edges: list[GraphEdge],
     artists.append(ax.scatter(poses_map[:, 0], poses_map[:, 1], s=KEYFRAME_SIZE,
                               c=KEYFRAME_COLOUR, zorder=3, label="keyframes"))
     ax.set_aspect("equal")
-    if legend:
-        ax.legend(loc="best", fontsize=7)
+    if legend:  # below the axes: a dense graph leaves no corner free
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), borderaxespad=2.5, ncol=4,
+                  fontsize=7, frameon=False)  # a fixed distance under the tick labels
     return artists
 
 
