@@ -127,10 +127,8 @@ def main() -> None:
         (
             "path_cost_from + 5 target queries",
             median_ms(
-                lambda: [
-                    nav_cost.path_cost_from(np.array([5.0, 2.0, 0.0]), grid)(xy)
-                    for xy in ([25, 28], [15, 15], [5, 28], [28, 2], [12, 5])
-                ],
+                lambda: nav_cost.path_cost_from(np.array([5.0, 2.0, 0.0]), grid)(
+                    [[25, 28], [15, 15], [5, 28], [28, 2], [12, 5]]),
                 args.repeats,
             ),
         )

@@ -22,7 +22,8 @@ class DecisionContext:
     T_map_robot: np.ndarray
     grid: OccupancyGrid
     nav_status: NavStatus
-    path_cost: Callable[[np.ndarray], float]  # xy -> path length [m] (inf if unreachable)
+    path_cost: Callable[[np.ndarray], np.ndarray]  # xy (N, 2) -> path lengths (N,) [m], inf:
+    # unreachable
     dist_field: Callable[[], DistanceField]  # Dijkstra field from the robot (lazy, cached)
     is_blacklisted: Callable[[np.ndarray], bool]  # goals the navigator gave up on
     forgive_blacklist: Callable[[], bool] = lambda: False  # one more chance for each (once)

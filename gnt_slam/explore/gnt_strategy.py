@@ -240,20 +240,25 @@ class GntStrategy:
         """The targets at the viewpoint of their gap in sight or of their last sighting,
         worth the unseen area they hide."""
         robot_xy = ctx.T_map_robot[:2]
-        out = []
+        leaves, goals_xy, unseen_m2 = [], [], []
         self._claimed = []  # the space behind each candidate leaf's gap
         for leaf in self._targets():
             gap = self._anchor(leaf, gaps)
             from_xy = robot_xy if leaf in gaps else self._sighting_xy.get(leaf)
             if gap is None or from_xy is None or not self._choosable(gap, robot_xy):
                 continue
-            goal_xy = self._viewpoint(gap, from_xy)
-            region = self.judge.region(ctx.grid, gap, from_xy)
+            leaves.append(leaf)
+            goals_xy.append(self._viewpoint(gap, from_xy))
+            unseen_m2.append(self.judge.region(ctx.grid, gap, from_xy).unseen_m2)
             self._claimed.append(self.judge.space(ctx.grid, gap, from_xy))
-            out.append(Candidate(leaf, goal_xy, ctx.path_cost(goal_xy),
-                                 max(region.unseen_m2, self.config.chase.min_hidden_area_m2),
-                                 in_branch=leaf in self._branch))
-        return out
+        if not leaves:
+            return []
+        floor_m2 = self.config.chase.min_hidden_area_m2
+        return [Candidate(leaf, goal_xy, float(cost_m), max(area_m2, floor_m2),
+                          in_branch=leaf in self._branch)
+                for leaf, goal_xy, cost_m, area_m2
+                in zip(leaves, goals_xy, ctx.path_cost(np.array(goals_xy)), unseen_m2,
+                       strict=True)]
 
     def _frontier_candidates(self, ctx: DecisionContext, fresh: bool) -> list[Candidate]:
         """The map's reachable frontiers (ids -1, -2, ...) at their goals, worth the unseen
@@ -266,9 +271,13 @@ class GntStrategy:
             self._frontiers = [(f, frontier_gain_m2(ctx.grid, f, self._r_max_m, self._claimed))
                                for f in self.search.frontiers(ctx)]
             self._frontier_step = ctx.step
+        if not self._frontiers:
+            return []
         floor_m2 = self.config.chase.min_hidden_area_m2
-        return [Candidate(-(k + 1), f.goal_xy, ctx.path_cost(f.goal_xy), max(gain_m2, floor_m2))
-                for k, (f, gain_m2) in enumerate(self._frontiers)]
+        costs_m = ctx.path_cost(np.array([f.goal_xy for f, _ in self._frontiers]))
+        return [Candidate(-(k + 1), f.goal_xy, float(cost_m), max(gain_m2, floor_m2))
+                for k, ((f, gain_m2), cost_m) in enumerate(zip(self._frontiers, costs_m,
+                                                               strict=True))]
 
     def _current_id(self, frontiers: list[Candidate]) -> int | None:
         """The id of the target in progress: its leaf, or the frontier candidate at the goal

@@ -133,30 +133,32 @@ class Navigator:
         return field
 
     def path_cost_from(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> Callable:
-        """xy -> path length [m] from the robot (inf if unreachable); targets in unknown or
-        inflated cells are snapped as goals are (snap distance added). The Dijkstra first runs
-        only to ``local_field_cost`` (the targets a strategy weighs are mostly within sensor
-        reach: the cost follows the robot's surroundings, not the building); a target beyond it
-        gets the full field, computed once."""
+        """xy (N, 2) -> path lengths (N,) [m] from the robot (inf if unreachable); targets in
+        unknown or inflated cells are snapped as goals are (snap distance added). The Dijkstra
+        first runs only to ``local_field_cost`` (the targets a strategy weighs are mostly
+        within sensor reach: the cost follows the robot's surroundings, not the building);
+        targets beyond it get the full field, computed once."""
         radius_m = self.config.goal_snap_radius_m
         fields = [self.distance_field(T_map_robot, grid, limit=self.config.local_field_cost)]
 
-        def cost_in(field: DistanceField, xy: np.ndarray) -> float:
-            cell = field.snap_goal(xy, radius_m)
-            if cell is None:
-                return float("inf")
-            snap_m = float(np.hypot(*(grid.cell_to_world(cell)[0] - xy)))
-            return field.length_to_cell(cell) + snap_m
+        def costs_in(field: DistanceField, xy: np.ndarray) -> np.ndarray:
+            cells, found = field.snap_goals(xy, radius_m)
+            out = np.full(len(xy), np.inf)
+            snap_m = np.hypot(*(grid.cell_to_world(cells) - xy).T)
+            for k in np.flatnonzero(found):
+                out[k] = field.length_to_cell(cells[k]) + float(snap_m[k])
+            return out
 
-        def cost(xy) -> float:
-            xy = np.asarray(xy, dtype=float).reshape(2)
-            c = cost_in(fields[0], xy)
-            if not np.isfinite(c) and np.isfinite(fields[0].limit):
+        def costs(xy) -> np.ndarray:
+            xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+            c = costs_in(fields[0], xy)
+            far = ~np.isfinite(c)
+            if far.any() and np.isfinite(fields[0].limit):
                 fields[0] = self.distance_field(T_map_robot, grid)
-                c = cost_in(fields[0], xy)
+                c[far] = costs_in(fields[0], xy[far])
             return c
 
-        return cost
+        return costs
 
     # --- control step ------------------------------------------------------------------------
 

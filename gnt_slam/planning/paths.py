@@ -148,21 +148,31 @@ class DistanceField:
         """The reachable cell [row, col] nearest goal_xy within radius_m (None if none); a
         comfortable cell is preferred to a narrow-passage one (a goal hugging a wall is where
         a robot dithers), unless only narrow cells are within half the radius."""
+        cells, found = self.snap_goals(np.asarray(goal_xy, float).reshape(1, 2), radius_m)
+        return cells[0] if found[0] else None
+
+    def snap_goals(self, goals_xy: np.ndarray, radius_m: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`snap_goal` of (N, 2) goals at once: their cells (N, 2) and which were found
+        (N,); the square of cells round each goal is one (N, K) array, in the same order for
+        every goal, so each goal's pick is the single goal's."""
         grid = self.grid
+        goals_xy = np.asarray(goals_xy, float).reshape(-1, 2)
         n = int(np.ceil(radius_m / grid.resolution_m))
-        centre = grid.world_to_cell(goal_xy)[0]
         dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
-        cells = np.column_stack([dr.ravel(), dc.ravel()]) + centre
-        cells = cells[grid.in_bounds(cells)]
-        if len(cells) == 0:
-            return None
-        gap_m = np.hypot(*(grid.cell_to_world(cells) - np.asarray(goal_xy)).T)
-        ok = np.isfinite(self.cost[cells[:, 0], cells[:, 1]]) & (gap_m <= radius_m + 1e-9)
-        if not ok.any():
-            return None
-        comfortable = ok & ~grid.narrow[cells[:, 0], cells[:, 1]] & (gap_m <= 0.5 * radius_m)
-        pick = comfortable if comfortable.any() else ok
-        return cells[pick][np.argmin(gap_m[pick])]
+        offsets = np.column_stack([dr.ravel(), dc.ravel()])
+        cells = grid.world_to_cell(goals_xy)[:, None, :] + offsets[None]  # (N, K, 2)
+        flat = cells.reshape(-1, 2)
+        inside = grid.in_bounds(flat)
+        rc = np.where(inside[:, None], flat, 0)
+        gap_m = np.hypot(*(grid.cell_to_world(flat) - np.repeat(goals_xy, len(offsets), 0)).T)
+        ok = inside & np.isfinite(self.cost[rc[:, 0], rc[:, 1]]) & (gap_m <= radius_m + 1e-9)
+        comfortable = ok & ~grid.narrow[rc[:, 0], rc[:, 1]] & (gap_m <= 0.5 * radius_m)
+        shape = cells.shape[:2]
+        ok, comfortable, gap_m = ok.reshape(shape), comfortable.reshape(shape), gap_m.reshape(shape)
+        pick = np.where(comfortable.any(axis=1, keepdims=True), comfortable, ok)
+        best = np.argmin(np.where(pick, gap_m, np.inf), axis=1)
+        return cells[np.arange(len(cells)), best], ok.any(axis=1)
 
     def length_to_cell(self, cell_rc: np.ndarray) -> float:
         """Path length [m] to one cell: from the full field if computed, else by walking the

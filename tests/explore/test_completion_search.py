@@ -17,7 +17,7 @@ def _ctx(grid, blacklisted: bool) -> DecisionContext:
     return DecisionContext(
         step=100, T_map_robot=np.array([*ROBOT_XY, 0.0]), grid=grid,
         nav_status=NavStatus.IDLE,
-        path_cost=lambda xy: float(np.hypot(*(np.asarray(xy) - ROBOT_XY))),
+        path_cost=lambda xy: np.hypot(*(np.reshape(xy, (-1, 2)) - ROBOT_XY).T),
         dist_field=lambda: field, is_blacklisted=lambda xy: blacklisted,
         forgive_blacklist=lambda: True)
 

@@ -17,7 +17,7 @@ def _context(step, gaps, events=()):
     robot = np.array([10.0, 10.0, 0.0])
     return DecisionContext(
         step=step, T_map_robot=robot, grid=grid, nav_status=NavStatus.IDLE,
-        path_cost=lambda xy: float(np.hypot(*(np.asarray(xy) - robot[:2]))),
+        path_cost=lambda xy: np.hypot(*(np.reshape(xy, (-1, 2)) - robot[:2]).T),
         dist_field=lambda: None, is_blacklisted=lambda xy: False,
         gaps=gaps, events=list(events))
 

@@ -56,7 +56,7 @@ def test_navigator_drives_around_wall_to_goal(scene, planning_config, robot_conf
     grid = _walled_room_grid(scene, planning_config)
     nav = Navigator(planning_config, robot_config)
     goal_xy = np.array([8.0, 2.0])
-    expected_m = nav.path_cost_from(np.array([2.0, 2.0, 0.0]), grid)(goal_xy)
+    expected_m = nav.path_cost_from(np.array([2.0, 2.0, 0.0]), grid)(goal_xy)[0]
     nav.set_goal(goal_xy)
     T = np.array([2.0, 2.0, np.pi / 2])
     status, travelled_m, min_clear_m = None, 0.0, np.inf
@@ -100,8 +100,9 @@ def test_navigator_unreachable_goal_is_blacklisted(scene, planning_config, robot
     nav = Navigator(planning_config, robot_config)
     T = np.array([2.0, 2.0, 0.0])
     cost = nav.path_cost_from(T, grid)
-    assert np.isinf(cost([12.0, 5.0]))
-    assert np.isfinite(cost([0.15, 5.0]))  # in the inflation: snapped, still reachable
+    far, snapped = cost([[12.0, 5.0], [0.15, 5.0]])
+    assert np.isinf(far)
+    assert np.isfinite(snapped)  # in the inflation: snapped, still reachable
     nav.set_goal([12.0, 5.0])
     assert nav.step(T, grid, DT_S).status == NavStatus.UNREACHABLE
     assert nav.is_blacklisted([12.0, 5.0]) and nav.goal_xy is None

@@ -166,3 +166,43 @@ def test_a_robot_inside_the_inflation_searches_from_every_free_way_out():
     assert np.allclose(path[0], start_xy) and len(path) > 2
     length = field.length_to_cell(far_rc)
     assert length == pytest.approx(float(field.length_m[far_rc[0], far_rc[1]]), rel=1e-6)
+
+
+def test_snapping_many_goals_at_once_picks_each_goals_own_cell(scene, planning_config):
+    """snap_goals against a cell-by-cell reference: the nearest reachable cell within the
+    radius, a comfortable one preferred when one lies within half of it; goals off the grid,
+    beside walls and in unreachable space included."""
+    grid = _walled_room(scene, planning_config)
+    field = DistanceField(grid, planning_config, np.array([1.0, 1.0]), limit=60.0)
+    radius_m = planning_config.goal_snap_radius_m
+    rng = np.random.default_rng(7)
+    goals_xy = np.vstack([rng.uniform(-1.0, 11.0, size=(60, 2)),
+                          [[5.05, 3.0], [0.1, 0.1], [12.0, 5.0], [9.9, 9.9]]])
+
+    def reference(goal_xy):
+        n = int(np.ceil(radius_m / grid.resolution_m))
+        centre = grid.world_to_cell(goal_xy)[0]
+        best, best_comfortable = None, None
+        for dr in range(-n, n + 1):
+            for dc in range(-n, n + 1):
+                rc = centre + [dr, dc]
+                if not grid.in_bounds(rc[None])[0] or not np.isfinite(field.cost[rc[0], rc[1]]):
+                    continue
+                gap_m = float(np.hypot(*(grid.cell_to_world(rc[None])[0] - goal_xy)))
+                if gap_m > radius_m + 1e-9:
+                    continue
+                if best is None or gap_m < best[0]:
+                    best = (gap_m, rc)
+                if (not grid.narrow[rc[0], rc[1]] and gap_m <= 0.5 * radius_m
+                        and (best_comfortable is None or gap_m < best_comfortable[0])):
+                    best_comfortable = (gap_m, rc)
+        pick = best_comfortable or best
+        return None if pick is None else pick[1]
+
+    cells, found = field.snap_goals(goals_xy, radius_m)
+    for goal_xy, cell, ok in zip(goals_xy, cells, found, strict=True):
+        expected = reference(goal_xy)
+        assert ok == (expected is not None)
+        if ok:
+            np.testing.assert_array_equal(cell, expected)
+    assert 10 < found.sum() < len(goals_xy)
