@@ -136,6 +136,14 @@ def _expand(grid: LikelihoodGrid, base: tuple[np.ndarray, np.ndarray], blocks: n
     return score[rows, top], m, dr[rows, top], dc[rows, top]
 
 
+def score_at(grid: LikelihoodGrid, points_xy: np.ndarray, T_target_source: np.ndarray
+             ) -> float:
+    """The score :func:`match` gives one pose: the mean likelihood of the moved points."""
+    pts = np.asarray(points_xy, float).reshape(-1, 2)
+    rows, cols = _cells(grid, pts, np.zeros(1), np.asarray(T_target_source, float))
+    return float(grid.fine[rows, cols].mean()) if len(pts) else 0.0
+
+
 def match(grid: LikelihoodGrid, points_xy: np.ndarray, T_centre: np.ndarray,
           window_xy_m: float, window_theta_rad: float, theta_step_rad: float,
           min_score: float = 0.0, max_blocks: int = 512, exclusion_m: float = 0.5,

@@ -24,7 +24,7 @@ from gnt_slam.geometry import between, compose, wrap_angle
 from gnt_slam.scan import LaserScan
 from gnt_slam.slam.base import EdgeKind, Keyframe
 from gnt_slam.slam.consistency import Closure
-from gnt_slam.slam.correlative import LikelihoodGrid, match
+from gnt_slam.slam.correlative import LikelihoodGrid, match, score_at
 from gnt_slam.slam.icp import IcpResult, register_planar
 from gnt_slam.slam.loop_closure import LoopCloser
 from gnt_slam.slam.map_builder import transform_many
@@ -83,10 +83,10 @@ class SlamMapper(KeyframeMapperBase):
         icp_ok = self._icp_good(result) and self._icp_agrees(result, T_i_j_odom, cov_odom)
         if not icp_ok and self.config.front_end.retry_window_sigmas > 0.0:
             with self._timed("icp_retry"):
-                retry, unambiguous = self._register_correlative(points_robot_xy, T_i_j_odom,
-                                                                cov_odom)
+                retry, decisive = self._register_correlative(points_robot_xy, T_i_j_odom,
+                                                             cov_odom)
             if retry is not None and self._icp_good(retry) and (
-                    unambiguous or self._icp_agrees(retry, T_i_j_odom, cov_odom)):
+                    decisive or self._icp_agrees(retry, T_i_j_odom, cov_odom)):
                 result, icp_ok = retry, True
                 self.stats.icp_retries += 1
         # stage 3: back end. Odometry and ICP are independent measurements of the same increment:
@@ -130,19 +130,22 @@ class SlamMapper(KeyframeMapperBase):
     def _register_correlative(self, points_robot_xy: np.ndarray, T_i_j_odom: np.ndarray,
                               cov_odom: np.ndarray) -> tuple[IcpResult | None, bool]:
         """ICP from the best pose of a correlative search (Olson, ICRA 2009;
-        slam/correlative.py) on the submap's likelihood grid, and whether that best pose is
-        unambiguous (its score beats the second peak by ``csm_min_evidence_points``, the loop
-        verifier's test).
+        slam/correlative.py) on the submap's likelihood grid, and whether the scan decides
+        against the odometry: the best pose's score beats both the second peak (the loop
+        verifier's test) and the odometry's own pose by ``csm_min_evidence_points``, and ICP
+        from it is not degenerate.
 
         The search window runs from standing still to the odometry's prediction, widened by
         ``retry_window_sigmas`` of the odometry's standard deviations: wheels that slip (fr079:
         eight keyframes of 0.42 m forward while the scans say the robot stood) make the
         odometry the wrong one of the two, and the chi-square gate against it then rejects the
-        right scan match. An exhaustive search is not caught by ICP's local minima, so an
-        unambiguous best pose is accepted however far it lies from the prediction (scan
-        matching as the odometry source, as in Cartographer's local SLAM, Hess et al. 2016);
-        an ambiguous one (a corridor, a crowd) only when it agrees with the odometry. None
-        when the scan or the submap has no point to match."""
+        right scan match. An exhaustive search is not caught by ICP's local minima, so a best
+        pose the scan prefers to the odometry's is accepted however far it lies from the
+        prediction (scan matching as the odometry source, as in Cartographer's local SLAM,
+        Hess et al. 2016). In a corridor standing still and the odometry's step score alike
+        (bham_cs_lg in the simulator: without the odometry test two keyframes "stood" where the
+        robot drove 0.4 m), and a match that is only ambiguous, or degenerate, counts only when
+        it agrees with the odometry. None when the scan or the submap has no point to match."""
         i = len(self.keyframes) - 1
         fe, lc = self.config.front_end, self.config.loop_closure
         target_xy = self._submap(range(max(0, i - fe.submap_keyframes + 1), i + 1), i)
@@ -159,9 +162,12 @@ class SlamMapper(KeyframeMapperBase):
                      lc.csm_theta_step_rad, max_blocks=lc.csm_max_blocks,
                      exclusion_m=lc.correspondence_m,
                      second_margin=lc.csm_min_evidence_points / len(query_xy))
-        evidence = (best.score - best.second_score) * len(query_xy)
-        unambiguous = best.score >= lc.csm_min_score and evidence >= lc.csm_min_evidence_points
-        return self._register_to_submap(points_robot_xy, best.T_target_source), unambiguous
+        rival = max(best.second_score, score_at(grid, query_xy, T_i_j_odom))
+        evidence = (best.score - rival) * len(query_xy)
+        result = self._register_to_submap(points_robot_xy, best.T_target_source)
+        decisive = (best.score >= lc.csm_min_score and evidence >= lc.csm_min_evidence_points
+                    and not result.degenerate)
+        return result, decisive
 
     def _icp_good(self, result: IcpResult) -> bool:
         c = self.config.front_end.icp

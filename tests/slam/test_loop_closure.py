@@ -9,7 +9,7 @@ import pytest
 from gnt_slam.config import LoopClosureConfig
 from gnt_slam.geometry import compose, inverse
 from gnt_slam.slam.consistency import Closure, ConsistencyFilter
-from gnt_slam.slam.correlative import LikelihoodGrid, match
+from gnt_slam.slam.correlative import LikelihoodGrid, match, score_at
 from gnt_slam.slam.loop_closure import LoopCloser
 from gnt_slam.slam.scan_context import shifted_distances
 
@@ -51,6 +51,23 @@ def test_correlative_flags_a_symmetric_corridor_as_ambiguous():
     assert m.score > 0.9
     # a shift along the corridor explains the scan as well: fewer than 3 points tell them apart
     assert (m.score - m.second_score) * len(query) < 3.0
+
+
+def test_score_at_is_the_matchers_score_and_tells_a_room_from_a_corridor():
+    """score_at gives the pose the score the search gave it; a pose 0.4 m off scores far
+    lower in a room, and as well along a corridor (where only the odometry can decide)."""
+    room = np.vstack([_wall((0, 0), (6, 0)), _wall((6, 0), (6, 4)), _wall((6, 4), (0, 4)),
+                      _wall((0, 4), (0, 0)), _wall((2, 1.5), (3, 1.5))])
+    query = room[::3]
+    grid = LikelihoodGrid.from_points(room, 0.05, 0.1, 8, 1.5)
+    m = _match(room, query, np.array([0.1, 0.0, 0.0]))
+    assert score_at(grid, query, m.T_target_source) == pytest.approx(m.score, abs=1e-6)
+    assert score_at(grid, query, m.T_target_source + [0.4, 0.0, 0.0]) < 0.6 * m.score
+    corridor = np.vstack([_wall((-20, -1), (20, -1)), _wall((-20, 1), (20, 1))])
+    query = corridor[np.abs(corridor[:, 0]) < 4][::2]
+    grid = LikelihoodGrid.from_points(corridor, 0.05, 0.1, 8, 1.5)
+    assert score_at(grid, query, np.array([0.4, 0.0, 0.0])) == pytest.approx(
+        score_at(grid, query, np.zeros(3)), abs=0.02)
 
 
 def test_scan_context_distance_matches_a_brute_force_loop_and_recovers_the_shift():
