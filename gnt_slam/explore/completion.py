@@ -15,26 +15,39 @@ the test honest on real maps:
 If it ends that way -- reachable frontiers left in the map and the navigator has given up on
 every one -- the run is not complete: the robot could not get where its map says it can go
 (``given_up`` counts them, and the mission ends ``stuck``, not ``complete``).
+
+Nor is it complete when the planner reaches no frontier only because its own margins cut the
+robot off: frontier clusters that the robot's body could reach through known free space (cells
+clear of walls by the robot's radius, without the planner's narrow-passage margin) are space
+the map connects it to (``cut_off`` counts them; the mission ends ``stuck``). On g4s_y2 (seed
+2) frontier exploration drove into an office through a doorway whose SLAM walls then left it
+narrower than the planner's lethal radius, found no reachable frontier in its 307-cell pocket
+and called a run with half the building unseen complete.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy import ndimage
 
 from gnt_slam.config import FrontierConfig
 from gnt_slam.explore.base import DecisionContext
-from gnt_slam.planning.frontiers import Frontier, find_frontiers
+from gnt_slam.planning.frontiers import Frontier, find_frontiers, frontier_mask
+from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
 from gnt_slam.planning.navigator import NavStatus
+from gnt_slam.planning.paths import DistanceField
 
 
 class FrontierSearch:
     """next_frontier(ctx) -> the frontier to visit (explore_lite's choice), None = complete."""
 
-    def __init__(self, config: FrontierConfig, radius_m: float):
+    def __init__(self, config: FrontierConfig, radius_m: float, body_margin_m: float = 0.0):
         self.config = config
         self.radius_m = radius_m  # a frontier goal this close to a reached one is the same
+        self.body_margin_m = body_margin_m  # the planner's lethal radius less the robot's
         self.reached_xy: list[np.ndarray] = []
         self.given_up = 0  # reachable frontiers left, all blacklisted, at the last search
+        self.cut_off = 0  # frontiers the body could reach, none the planner: last search
 
     def note_status(self, status: NavStatus, goal_xy: np.ndarray | None) -> None:
         """Call once a step with the navigator's status for the goal that was being driven to."""
@@ -54,15 +67,42 @@ class FrontierSearch:
     def frontiers(self, ctx: DecisionContext) -> list[Frontier]:
         """The reachable frontiers, goals moved off reached and blacklisted places (after one
         more chance for the blacklisted ones when nothing else is left); [] = complete."""
-        frontiers = find_frontiers(ctx.grid, ctx.dist_field(), self.config)
-        frontiers = [r for f in frontiers if (r := f.retarget(self._reached, self.config))]
+        found = find_frontiers(ctx.grid, ctx.dist_field(), self.config)
+        frontiers = [r for f in found if (r := f.retarget(self._reached, self.config))]
         usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
         if not usable and frontiers and ctx.forgive_blacklist():
             usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
         self.given_up = 0 if usable else len(frontiers)
+        if not frontiers:
+            self.cut_off = self._cut_off(ctx.grid, ctx.T_map_robot, ctx.dist_field())
+        else:
+            self.cut_off = 0
         return usable
+
+    def _cut_off(self, grid, T_map_robot: np.ndarray, field: DistanceField) -> int:
+        """Frontier clusters (at least the minimum size) bordering space the planner could
+        drive in (traversable) but does not reach from the robot, which the robot's body
+        reaches through known free space (clearance above the robot's radius): a pinch
+        between the robot and the rest of its map narrower than the planner's margin."""
+        body = grid.free & (grid.clearance_m > grid.lethal_m - self.body_margin_m)
+        labels, _ = ndimage.label(body, structure=EIGHT_NEIGHBOURS)
+        cell = grid.world_to_cell(np.asarray(T_map_robot, float)[:2].reshape(1, 2))[0]
+        if not grid.in_bounds(cell[None])[0]:
+            return 0
+        near = grid.nearest_traversable_rc[:, cell[0], cell[1]]
+        label = labels[cell[0], cell[1]] or (labels[near[0], near[1]] if near[0] >= 0 else 0)
+        beyond = (labels == label) & grid.traversable & ~np.isfinite(field.cost)
+        if label == 0 or not beyond.any():
+            return 0
+        edge = frontier_mask(grid)
+        touching = edge & ndimage.binary_dilation(beyond, structure=EIGHT_NEIGHBOURS)
+        clusters, n = ndimage.label(edge, structure=EIGHT_NEIGHBOURS)
+        sizes_m = np.bincount(clusters.ravel(), minlength=n + 1) * grid.resolution_m
+        hit = np.unique(clusters[touching])
+        return int(np.sum(sizes_m[hit[hit > 0]] >= self.config.min_frontier_size_m))
 
     @property
     def complete(self) -> bool:
-        """No frontier left at the last search (not merely none the navigator could reach)."""
-        return self.given_up == 0
+        """No frontier left at the last search (not merely none the navigator could reach,
+        nor none its margins let it reach)."""
+        return self.given_up == 0 and self.cut_off == 0

@@ -24,7 +24,8 @@ class FrontierStrategy:
         self._planning = planning
         self.goal_xy: np.ndarray | None = None
         self._last_choice_step = -(10**9)
-        self.search = FrontierSearch(config, planning.blacklist_radius_m)
+        self.search = FrontierSearch(config, planning.blacklist_radius_m,
+                                     planning.narrow_passage_margin_m)
 
     def decide(self, ctx: DecisionContext) -> Decision:
         self.search.note_status(ctx.nav_status, self.goal_xy)

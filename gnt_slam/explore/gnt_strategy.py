@@ -108,7 +108,8 @@ class GntStrategy:
         self.places = PlaceMemory(planning.blacklist_radius_m, gnt_config.max_chases_per_place)
         # the fallback is frontier exploration's own search, so both strategies end by the
         # same completion test -- None: the pure tree
-        self.search = (FrontierSearch(frontier_config, planning.blacklist_radius_m)
+        self.search = (FrontierSearch(frontier_config, planning.blacklist_radius_m,
+                                      planning.narrow_passage_margin_m)
                        if frontier_config is not None else None)
         self.chase = Chase()
         self._planning = planning

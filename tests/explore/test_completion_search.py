@@ -7,6 +7,7 @@ from gnt_slam.config import FrontierConfig, PlanningConfig
 from gnt_slam.explore.base import DecisionContext
 from gnt_slam.explore.completion import FrontierSearch
 from gnt_slam.planning.navigator import NavStatus
+from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from gnt_slam.planning.paths import DistanceField
 
 ROBOT_XY = np.array([4.0, 2.0])
@@ -35,3 +36,34 @@ def test_a_frontier_left_that_the_navigator_gave_up_on_is_not_complete(walled_ro
     assert search.complete  # a usable frontier: the search goes on, nothing given up
     assert search.next_frontier(_ctx(grid, blacklisted=True)) is None  # nothing to go to ...
     assert search.given_up == 1 and not search.complete  # ... but it is not complete
+
+
+def _split_room(doorway: bool) -> OccupancyGrid:
+    """The seen room x 1-7, y 1-5, split by a wall at x = 4.0-4.2; with ``doorway`` a 0.5 m gap
+    in it (y 2.8-3.3: clearance 0.3 m, above a 0.25 m body, below the 0.35 m lethal radius);
+    the right half's far end (x 6-7) unseen."""
+    state = np.full((60, 80), UNKNOWN, dtype=np.int8)
+    state[9:51, 9:71] = OCCUPIED
+    state[10:50, 10:70] = FREE
+    state[10:50, 40:42] = OCCUPIED
+    if doorway:
+        state[28:33, 40:42] = FREE
+    state[10:50, 60:70] = UNKNOWN
+    return OccupancyGrid(state, np.zeros(2), 0.1, 0.4, lethal_m=0.35)
+
+
+def test_a_robot_its_planners_margin_cuts_off_from_its_map_is_not_complete():
+    """No frontier the planner reaches, but the robot's body reaches the unseen half through a
+    doorway narrower than the planner's margin: not complete (the mission ends stuck); behind
+    a closed wall the same room is complete."""
+    robot_xy = np.array([2.5, 3.0])
+    for doorway, complete in ((True, False), (False, True)):
+        grid = _split_room(doorway)
+        field = DistanceField(grid, PlanningConfig(), robot_xy)
+        ctx = DecisionContext(step=100, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
+                              nav_status=NavStatus.IDLE, path_cost=lambda xy: np.zeros(len(xy)),
+                              dist_field=lambda field=field: field,
+                              is_blacklisted=lambda xy: False)
+        search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
+        assert search.next_frontier(ctx) is None
+        assert search.complete == complete and (search.cut_off > 0) == (not complete)
