@@ -50,6 +50,13 @@ log = logging.getLogger(__name__)
 _GRID_CACHE_SIZE = 48  # likelihood grids of candidate submaps kept (a few MB each)
 
 
+def csm_query_points(points_xy: np.ndarray, cfg: LoopClosureConfig) -> np.ndarray:
+    """The points a correlative search scores: voxelised to ``csm_query_voxel_m``, then thinned
+    by an even stride to at most ``csm_max_points``."""
+    query_xy = voxel_downsample(points_xy, cfg.csm_query_voxel_m)
+    return query_xy[::max(1, int(np.ceil(len(query_xy) / cfg.csm_max_points)))]
+
+
 class LoopVerdict(StrEnum):
     VERIFIED = "verified"  # passed every check; waits for a consistent partner
     LOW_SCORE = "low_score"  # correlative score too low: not the same place
@@ -177,9 +184,7 @@ class LoopCloser:
         cfg = self.config
         target = self._grid(i, submap)
         grid, target_xy = target.grid, target.points_xy
-        query_xy = voxel_downsample(points_j_xy, cfg.csm_query_voxel_m)
-        step = max(1, int(np.ceil(len(query_xy) / cfg.csm_max_points)))
-        query_xy = query_xy[::step]
+        query_xy = csm_query_points(points_j_xy, cfg)
         # centre: the estimate if it is inside the window, else "at keyframe i"; yaw from the
         # estimate and, when it disagrees by more than the window, also from the descriptor
         xy = T_i_j_estimate[:2] if np.hypot(*T_i_j_estimate[:2]) <= cfg.csm_window_xy_m \

@@ -26,11 +26,10 @@ from gnt_slam.slam.base import EdgeKind, Keyframe
 from gnt_slam.slam.consistency import Closure
 from gnt_slam.slam.correlative import LikelihoodGrid, match, score_at
 from gnt_slam.slam.icp import IcpResult, register_planar
-from gnt_slam.slam.loop_closure import LoopCloser
+from gnt_slam.slam.loop_closure import LoopCloser, csm_query_points
 from gnt_slam.slam.map_builder import transform_many
 from gnt_slam.slam.mappers import KeyframeMapperBase
 from gnt_slam.slam.odometry_noise import OdometryNoiseEstimator
-from gnt_slam.slam.point_map import voxel_downsample
 from gnt_slam.slam.pose_graph import PoseGraph
 
 log = logging.getLogger(__name__)
@@ -112,12 +111,17 @@ class SlamMapper(KeyframeMapperBase):
         floor = np.diag([c.min_sigma_xy_m**2, c.min_sigma_xy_m**2, c.min_sigma_theta_rad**2])
         return np.linalg.inv(cov_icp + floor)
 
-    def _register_to_submap(self, points_robot_xy: np.ndarray,
-                            T_i_j_guess: np.ndarray) -> IcpResult:
+    def _front_end_submap(self) -> np.ndarray:
+        """The ICP target: the last ``submap_keyframes`` keyframes in the frame of the last."""
         i = len(self.keyframes) - 1
-        fe = self.config.front_end
-        target_xy = self._submap(range(max(0, i - fe.submap_keyframes + 1), i + 1), i)
-        c = fe.icp
+        return self._submap(range(max(0, i - self.config.front_end.submap_keyframes + 1), i + 1),
+                            i)
+
+    def _register_to_submap(self, points_robot_xy: np.ndarray, T_i_j_guess: np.ndarray,
+                            target_xy: np.ndarray | None = None) -> IcpResult:
+        if target_xy is None:
+            target_xy = self._front_end_submap()
+        c = self.config.front_end.icp
         return register_planar(points_robot_xy, target_xy, T_i_j_guess,
                                [c.coarse_correspondence_m, c.max_correspondence_m],
                                c.max_iterations, normal_neighbours=c.normal_neighbours,
@@ -146,9 +150,8 @@ class SlamMapper(KeyframeMapperBase):
         (bham_cs_lg in the simulator: without the odometry test two keyframes "stood" where the
         robot drove 0.4 m), and a match that is only ambiguous, or degenerate, counts only when
         it agrees with the odometry. None when the scan or the submap has no point to match."""
-        i = len(self.keyframes) - 1
         fe, lc = self.config.front_end, self.config.loop_closure
-        target_xy = self._submap(range(max(0, i - fe.submap_keyframes + 1), i + 1), i)
+        target_xy = self._front_end_submap()
         if len(target_xy) == 0 or len(points_robot_xy) == 0:
             return None, False
         n_sd = fe.retry_window_sigmas * np.sqrt(np.diag(cov_odom))
@@ -156,15 +159,14 @@ class SlamMapper(KeyframeMapperBase):
         window_theta_rad = float(abs(T_i_j_odom[2]) + n_sd[2])
         grid = LikelihoodGrid.from_points(target_xy, lc.csm_resolution_m, lc.csm_sigma_m,
                                           lc.csm_coarse_cells, window_xy_m)
-        query_xy = voxel_downsample(points_robot_xy, lc.csm_query_voxel_m)
-        query_xy = query_xy[::max(1, int(np.ceil(len(query_xy) / lc.csm_max_points)))]
+        query_xy = csm_query_points(points_robot_xy, lc)
         best = match(grid, query_xy, T_i_j_odom, window_xy_m, window_theta_rad,
                      lc.csm_theta_step_rad, max_blocks=lc.csm_max_blocks,
                      exclusion_m=lc.correspondence_m,
                      second_margin=lc.csm_min_evidence_points / len(query_xy))
         rival = max(best.second_score, score_at(grid, query_xy, T_i_j_odom))
         evidence = (best.score - rival) * len(query_xy)
-        result = self._register_to_submap(points_robot_xy, best.T_target_source)
+        result = self._register_to_submap(points_robot_xy, best.T_target_source, target_xy)
         decisive = (best.score >= lc.csm_min_score and evidence >= lc.csm_min_evidence_points
                     and not result.degenerate)
         return result, decisive
