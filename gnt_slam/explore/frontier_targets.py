@@ -40,7 +40,7 @@ def frontier_gain_m2(grid, frontier: Frontier, r_max_m: float,
     n = int(math.ceil(r_max_m / res)) + 1
     centre = grid.world_to_cell(np.asarray(frontier.nearest_xy).reshape(1, 2))[0]
     lo, hi = centre - n, centre + n + 1
-    unknown = crop_layer(grid.open, lo, hi, True) & ~crop_layer(grid.known, lo, hi, False)
+    unknown = crop_layer(grid.open_unknown, lo, hi, True)
     labels, _ = ndimage.label(unknown, structure=EIGHT_NEIGHBOURS)
     cells = (grid.world_to_cell(frontier.cells_xy)[:, None, :] + _NEIGHBOURS_RC - lo)
     cells = cells.reshape(-1, 2)

@@ -105,7 +105,7 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     t_xy = np.asarray(tangent_xy, float).reshape(2)
     centre = grid.world_to_cell(t_xy.reshape(1, 2))[0]
     lo, hi = centre - n, centre + n + 1
-    unknown = crop_layer(grid.open & ~grid.known, lo, hi, True)
+    unknown = crop_layer(grid.open_unknown, lo, hi, True)
     labels, _ = ndimage.label(unknown, structure=EIGHT_NEIGHBOURS)
     # the far beam in window cells (row = y, col = x), clipped to the window
     a = centre - lo + 0.0
@@ -179,15 +179,19 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
     reach_m = np.zeros(len(bins))
     np.maximum.at(reach_m, inverse, dist_m)
     theta = (bins + 0.5) / n_bins * 2.0 * math.pi - math.pi
-    radii = np.arange(2.0 * res, reach_m.max() + res, 0.5 * res)
-    # the cell of every sample (bins, radii); only samples inside the grid and within their
-    # ray's reach are looked up
-    row, col, wall = grid.cells_of(from_xy[0] + radii[None, :] * np.cos(theta)[:, None],
-                                   from_xy[1] + radii[None, :] * np.sin(theta)[:, None])
-    wall &= radii[None, :] <= reach_m[:, None]
-    b, k = np.nonzero(wall)
-    wall[b, k] = grid.occupied[row[b, k], col[b, k]]
-    first_m = np.where(wall.any(axis=1), radii[wall.argmax(axis=1)], np.inf)
+    # each ray's samples, half a cell apart from two cells out to its reach (ragged: one
+    # flat array, ray by ray)
+    counts = np.maximum(np.floor((reach_m - 2.0 * res) / (0.5 * res)).astype(np.int64) + 1, 0)
+    ray = np.repeat(np.arange(len(bins)), counts)
+    radii = 2.0 * res + 0.5 * res * (np.arange(counts.sum())
+                                     - np.repeat(np.cumsum(counts) - counts, counts))
+    row, col, inside = grid.cells_of(from_xy[0] + radii * np.cos(theta)[ray],
+                                     from_xy[1] + radii * np.sin(theta)[ray])
+    wall = np.flatnonzero(inside)
+    wall = wall[grid.occupied[row[wall], col[wall]]]
+    first_m = np.full(len(bins), np.inf)
+    rays, first = np.unique(ray[wall], return_index=True)  # samples run outwards per ray
+    first_m[rays] = radii[wall[first]]
     return dist_m > first_m[inverse] + res
 
 
@@ -243,9 +247,9 @@ class HiddenRegionJudge:
     the same tangent point and viewpoint) stays valid while no cell of the window it read
     (its footprint: the tangent point +- r_max) changed in a later grid
     (``planning.grid_changes``): exactly the answer a recomputation would give, at the cost
-    of a look-up. On one grid a gap is judged again only when its tangent point or the
-    viewpoint moved more than the key's quarter metre since it was last judged (not whenever
-    either crosses a quantisation boundary): what a gap hides changes with the map."""
+    of a look-up. On one grid a gap is judged once, from where it was first seen on that grid,
+    and again only when its tangent point moved more than the key's quarter metre (not
+    whenever it crosses a quantisation boundary): what a gap hides changes with the map."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float, shadow: bool = True):
         self.r_max_m = r_max_m
@@ -285,10 +289,10 @@ class HiddenRegionJudge:
         key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
         latest = self._latest.get(gap.id)
         if (latest is not None and latest[0] == grid.version
-                and float(np.hypot(*(gap.mean_xy - latest[1][:2]))) <= q_robot
-                and float(np.hypot(*(from_xy[:2] - latest[1][2:]))) <= q_robot):
-            # judged on this grid from (nearly) here already: what the gap hides changes
-            # with the map
+                and float(np.hypot(*(gap.mean_xy - latest[1][:2]))) <= q_robot):
+            # judged on this grid already: what the gap hides changes with the map (the
+            # robot's few decimetres between two keyframes move the shadow's edge, not
+            # what lies in it)
             return latest[2], latest[3]
         hit = self._cache.get(key)
         inputs = (*gap.mean_xy, *from_xy[:2])

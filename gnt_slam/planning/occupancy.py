@@ -161,6 +161,11 @@ class OccupancyGrid:
         return ~self.occupied & (self.clearance_m > self.lethal_m)
 
     @cached_property
+    def open_unknown(self) -> np.ndarray:
+        """Unknown cells a robot body fits in (where unseen space can be reached)."""
+        return self.open & ~self.known
+
+    @cached_property
     def open_labels(self) -> np.ndarray:
         """Connected components (8-neighbour) of the open cells. Unseen space a robot cannot
         get to or see into from such a place (the inside of a thick wall behind a hole in its

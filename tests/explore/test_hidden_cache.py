@@ -19,8 +19,9 @@ def _gap(i, xy, side):
 def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
     """A robot drives through two rooms joined by a doorway, then down a long corridor; the
     grid gains a keyframe per step. Gaps near and far are judged every step from fixed
-    sightings: every answer, cached or not, equals a fresh sweep of that step's grid, and the
-    gaps the robot has left behind are answered from the cache."""
+    sightings, the first of them changing from step to step: every answer, cached or not,
+    equals a fresh sweep of that step's grid from the gap's first sighting on it, and the gaps
+    the robot has left behind are answered from the cache."""
     walls = np.vstack([box_segments(0, 0, 20, 8),
                        [[10, 0, 10, 3.5], [10, 4.5, 10, 8]],  # a wall with a doorway
                        [[4, 2, 6, 2], [14, 6, 16, 6]],  # clutter
@@ -46,12 +47,14 @@ def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
         judge.start_step(grid, robot_xy)
         unseen = grid.unseen_reachable(grid.open_label_at(robot_xy))
         for gap in gaps:
-            for from_xy in sightings:
+            # on one grid a gap is judged once, from where it is first seen on that grid
+            first_xy = sightings[k % len(sightings)]
+            fresh = sweep(grid, gap.mean_xy, first_xy, gap.side, 8.0, unseen_mask=unseen,
+                          behind=hidden.space_behind(grid, gap.mean_xy, hidden.far_side(
+                              gap.mean_xy, first_xy, 8.0), 8.0))
+            far = np.hypot(*(gap.mean_xy - robot_xy)) > 16.0
+            for from_xy in np.roll(sightings, -(k % len(sightings)), axis=0):
                 got = judge.region(grid, gap, from_xy)
-                fresh = sweep(grid, gap.mean_xy, from_xy, gap.side, 8.0, unseen_mask=unseen,
-                              behind=hidden.space_behind(grid, gap.mean_xy, hidden.far_side(
-                                  gap.mean_xy, from_xy, 8.0), 8.0))
-                far = np.hypot(*(gap.mean_xy - robot_xy)) > 16.0
                 assert far or got == fresh, (k, gap.id, from_xy)
         if k == len(kfs) - 20:
             sweeps_before_last = len(sweeps)
