@@ -19,7 +19,8 @@ class ChaseConfig(_Section):
     utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
     depth_first: bool = False  # finish the leaves descending from the chase in progress first
     tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
-    tour_candidates: int = Field(8, ge=2)  # leaves in the tour
+    tour_candidates: int = Field(8, ge=2)  # best leaves in the tour
+    tour_nearest: bool = False  # the tour takes in as many nearest by path too (chase.py)
     hysteresis: float = Field(0.5, ge=0.0)  # switch chase only for a (1 + this)x better score
     # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged
     # wall, clutter, a doubled wall); about the floor area of the robot's own footprint

@@ -20,7 +20,8 @@ round covariance the paper argues against, in place of Gamma); ``no-utility``, `
 (``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
 what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
 :mod:`gnt_slam.explore.hidden`); ``no-frontiers`` offers the map's frontiers only once no leaf
-can be chased, as a fallback (``gnt.chase.frontiers``, :mod:`gnt_slam.explore.frontier_targets`).
+can be chased, as a fallback (``gnt.chase.frontiers``, :mod:`gnt_slam.explore.frontier_targets`);
+``tour-nearest`` adds the nearest targets to the tour's best (``gnt.chase.tour_nearest``).
 
 Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
 ``figures/ate_<world>.png`` and ``benchmark.json`` (how many runs were executed, skipped, failed).
@@ -54,7 +55,7 @@ log = logging.getLogger(__name__)
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
 ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "no-tour",
-             "no-hysteresis", "no-shadow", "no-frontiers")
+             "no-hysteresis", "no-shadow", "no-frontiers", "tour-nearest")
 ABLATED_STRATEGY = "gnt"
 
 
@@ -189,6 +190,8 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
         config.gnt.chase.shadow = False
     elif spec.ablation == "no-frontiers":
         config.gnt.chase.frontiers = False
+    elif spec.ablation == "tour-nearest":
+        config.gnt.chase.tour_nearest = True
     return config
 
 

@@ -15,7 +15,10 @@ robot drives; the policy here is four named rules, each one switchable (an ablat
    leaf-to-leaf legs straight lines stretched by the legs' median detour), and the first leaf
    of the tour is chased (Kulich et al., "On distance utility in the exploration task",
    ICRA 2011: a TSP order beats greedy goal choice). The tour runs over the ``tour_candidates``
-   best leaves.
+   best leaves; with ``tour_nearest`` also over as many nearest by path (a small target
+   beside the robot never ranks among the best by utility, yet skipping it costs a return trip
+   at the end). Measured on the 37 worlds x 3 seeds: whole path -1.4 %, finish overhead
+   1.20 -> 1.17, but path to 95 % +3.0 % (GNT/frontier median 0.972 -> 1.008): off.
 4. **hysteresis** -- a chase in progress is kept unless another leaf scores more than
    ``1 + hysteresis`` times as well, so two similar leaves do not trade places every step.
 """
@@ -59,7 +62,11 @@ class ChasePolicy:
         ranked = sorted(pool, key=self.score, reverse=True)
         best = ranked[0]
         if self.config.tour and len(ranked) >= 3:
-            best = ranked[tour_order(ranked[: self.config.tour_candidates], robot_xy)[0]]
+            k = self.config.tour_candidates
+            nearest = sorted(ranked[k:], key=lambda c: c.cost_m)[:k] if (
+                self.config.tour_nearest) else []
+            stops = ranked[:k] + nearest
+            best = stops[tour_order(stops, robot_xy)[0]]
         current = next((c for c in pool if c.gap_id == current_id), None)
         keep = current is not None and best.gap_id != current_id and (
             self.score(best) <= (1.0 + self.config.hysteresis) * self.score(current))

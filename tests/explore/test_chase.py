@@ -72,3 +72,18 @@ def test_tour_goes_along_a_corridor_instead_of_to_the_nearest_end():
     points = np.array([[-4.0, 0], [1.0, 0], [2.0, 0], [3.0, 0]])
     order = tour_order([cand(i, p) for i, p in enumerate(points)], ROBOT)
     assert order == [1, 2, 3, 0]  # right first: 3 + 7 = 10 m; left first: 4 + 7 = 11 m
+
+
+def test_the_tour_takes_in_a_small_target_beside_the_robot_before_the_big_far_ones():
+    """Eight rooms' worth of unseen area 10-17 m ahead, a pocket of a robot's footprint 1 m
+    behind: by utility the pocket ranks last, out of the tour's best eight; with
+    ``tour_nearest`` it is in the tour as one of the nearest, and visiting it first saves the
+    return trip at the end."""
+    far = [cand(i, [10.0 + i, 0.0], area=20.0) for i in range(8)]
+    pocket = cand(99, [-1.0, 0.0], area=0.25)
+    tour = policy(tour=True, utility=True, depth_first=False, tour_candidates=8,
+                  tour_nearest=True)
+    assert tour.choose([*far, pocket], None, ROBOT).gap_id == 99
+    best_only = policy(tour=True, utility=True, depth_first=False, tour_candidates=8)
+    assert best_only.choose([*far, pocket], None, ROBOT).gap_id == 0
+    assert policy(utility=True, depth_first=False).choose([*far, pocket], None, ROBOT).gap_id == 0
