@@ -260,7 +260,7 @@ class HiddenRegionJudge:
                                        SpaceBehind]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
-        # per gap: the grid version it was last judged on, its inputs, the answer
+        # per gap: the grid version it was last judged on, its tangent point then, the answer
         self._latest: dict[int, tuple[int, np.ndarray, HiddenRegion, SpaceBehind]] = {}
 
     def start_step(self, grid, robot_xy: np.ndarray) -> None:
@@ -289,7 +289,7 @@ class HiddenRegionJudge:
         key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
         latest = self._latest.get(gap.id)
         if (latest is not None and latest[0] == grid.version
-                and float(np.hypot(*(gap.mean_xy - latest[1][:2]))) <= q_robot):
+                and float(np.hypot(*(gap.mean_xy - latest[1]))) <= q_robot):
             # judged on this grid already: what the gap hides changes with the map (the
             # robot's few decimetres between two keyframes move the shadow's edge, not
             # what lies in it)
@@ -302,7 +302,7 @@ class HiddenRegionJudge:
             if version == grid.version or far or (
                     # the same sweep (a leaf judged from its last sighting) over unchanged cells
                     hit_inputs == inputs and not self._changed(grid, version, footprint)):
-                self._latest[gap.id] = (grid.version, np.array(inputs), region, behind)
+                self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
                 return region, behind
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
         behind = space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
@@ -310,7 +310,7 @@ class HiddenRegionJudge:
                         unseen_mask=self._unseen, behind=behind, shadow=self.shadow)
         self._cache[key] = (grid.version, region,
                             self._changes.box(behind.lo_rc, behind.hi_rc), inputs, behind)
-        self._latest[gap.id] = (grid.version, np.array(inputs), region, behind)
+        self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
         return region, behind
 
     def _changed(self, grid, version: int, footprint: BoxFootprint) -> bool:
