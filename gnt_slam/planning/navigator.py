@@ -21,9 +21,6 @@ from gnt_slam.planning.paths import DistanceField, GridGraph, simplify_path
 from gnt_slam.planning.safety import admissible_command
 
 log = logging.getLogger(__name__)
-# more targets than this are priced from the whole length field (one vectorised pass over the
-# grid) rather than by walking each path: the same lengths, whichever is cheaper
-FEW_TARGETS = 8
 
 
 class NavStatus(StrEnum):
@@ -149,11 +146,7 @@ class Navigator:
             out = np.full(len(xy), np.inf)
             snap_m = np.hypot(*(grid.cell_to_world(cells) - xy).T)
             k = np.flatnonzero(found)
-            if len(k) > FEW_TARGETS:  # the whole length field, one vectorised pass
-                out[k] = field.length_m[cells[k, 0], cells[k, 1]] + snap_m[k]
-                return out
-            for i in k:  # a few targets: walk their paths
-                out[i] = field.length_to_cell(cells[i]) + float(snap_m[i])
+            out[k] = field.lengths_to_cells(cells[k]) + snap_m[k]
             return out
 
         def costs(xy) -> np.ndarray:

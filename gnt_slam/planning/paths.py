@@ -19,6 +19,8 @@ from gnt_slam.planning.occupancy import OccupancyGrid
 
 log = logging.getLogger(__name__)
 
+# more cells than this are priced from the whole length field rather than path by path
+FEW_CELLS = 8
 _NEIGHBOURS_RC = np.array([[-1, -1], [-1, 0], [-1, 1], [0, -1], [0, 1], [1, -1], [1, 0], [1, 1]])
 
 
@@ -173,6 +175,15 @@ class DistanceField:
         pick = np.where(comfortable.any(axis=1, keepdims=True), comfortable, ok)
         best = np.argmin(np.where(pick, gap_m, np.inf), axis=1)
         return cells[np.arange(len(cells)), best], ok.any(axis=1)
+
+    def lengths_to_cells(self, cells_rc: np.ndarray) -> np.ndarray:
+        """(N,) path lengths [m] to cells [row, col] (N, 2): from the whole length field (one
+        vectorised pass over the grid) for more than ``FEW_CELLS``, else by walking each path;
+        the same lengths either way."""
+        cells_rc = np.asarray(cells_rc).reshape(-1, 2)
+        if len(cells_rc) > FEW_CELLS:
+            return self.length_m[cells_rc[:, 0], cells_rc[:, 1]].copy()
+        return np.array([self.length_to_cell(c) for c in cells_rc], dtype=float)
 
     def length_to_cell(self, cell_rc: np.ndarray) -> float:
         """Path length [m] to one cell: from the full field if computed, else by walking the

@@ -134,6 +134,11 @@ def test_walked_length_equals_pointer_jumping_field(scene, planning_config):
     full = [field.length_m[r, c] for r, c in cells]
     assert np.allclose(walked, full, equal_nan=True)
     assert np.isfinite(full).sum() >= 15
+    # many cells at once (the field) and a few (walked) give the same lengths
+    assert np.allclose(DistanceField(grid, planning_config, start_xy).lengths_to_cells(cells),
+                       walked, equal_nan=True)
+    few = DistanceField(grid, planning_config, start_xy).lengths_to_cells(cells[:3])
+    assert np.allclose(few, walked[:3], equal_nan=True)
 
 
 def test_a_robot_inside_the_inflation_searches_from_every_free_way_out():
