@@ -270,6 +270,9 @@ class PlanningConfig(_Section):
     occupied_min_ratio: float = Field(0.1, gt=0.0, le=1.0)  # hits / (hits + passes) to be a wall
     grid_chunk_cells: int = Field(64, ge=8)  # the grid grows in chunks of this many cells
     fill_free_holes: bool = True  # close one-cell unknown holes between diverging beams
+    # the cells the robot's centre drove through are free and traversable (occupancy.py); the
+    # step between two keyframes farther apart than this is not drawn (its way is unknown)
+    driven_max_gap_m: float = Field(1.0, gt=0.0)
     # keyframes a loop closure moved, re-integrated per grid update (the largest shifts
     # first; the rest wait for the next steps): bounds the cost of one step after a closure.
     # None: all at once (a bound changes the runs: on cave seed 0, 16 gave the same coverage

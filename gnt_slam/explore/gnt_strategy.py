@@ -40,7 +40,7 @@ import numpy as np
 from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
 from gnt_slam.explore.chase import Candidate, ChasePolicy
-from gnt_slam.explore.completion import FrontierSearch
+from gnt_slam.explore.completion import FAILED, FrontierSearch
 from gnt_slam.explore.frontier_targets import frontier_gain_m2
 from gnt_slam.explore.hidden import HiddenRegionJudge, SpaceBehind
 from gnt_slam.explore.places import PlaceMemory
@@ -50,9 +50,6 @@ from gnt_slam.planning.frontiers import Frontier
 from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
-
-_FAILED = (NavStatus.UNREACHABLE, NavStatus.STUCK)
-
 
 def gap_viewpoint(
     gap: TrackedGap, robot_xy: np.ndarray, along_m: float, aside_m: float
@@ -203,7 +200,7 @@ class GntStrategy:
         gap = self._anchor(target, gaps)
         if gap is None or not self._needs_chase(target):
             self.chase = Chase()
-        elif ctx.nav_status in _FAILED:
+        elif ctx.nav_status in FAILED:
             self._give_up(gap, "unreachable")
         elif ctx.step - self.chase.start_step > self._timeout_steps:
             self._give_up(gap, "chased too long")
@@ -330,7 +327,7 @@ class GntStrategy:
         if self._frontier_goal is None or self.search is None:
             return
         due = ctx.step - self._frontier_chosen_step >= self.search.config.reselect_every_steps
-        if due or ctx.nav_status in (NavStatus.REACHED, *_FAILED):
+        if due or ctx.nav_status in (NavStatus.REACHED, *FAILED):
             self._frontier_goal = None
 
     def _finish(self) -> Decision:
@@ -340,11 +337,15 @@ class GntStrategy:
         self.leaves_closed_by["unresolved"] = (len(self.tree.non_primitive_leaves())
                                                + len(self.tree.orphans))
         if self.search is not None:  # the map's word: no frontier left, not only blacklisted
+            if (squeeze := self.search.pinch()) is not None:  # ... nor only beyond the margin
+                return squeeze
             return Decision(None, done=True, complete=self.search.complete)
         return Decision(None, done=True, complete=self.tree.is_complete())
 
     def decide(self, ctx: DecisionContext) -> Decision:
         self._update_tree(ctx)  # 1
+        if self.search is not None and (trying := self.search.trying(ctx.nav_status)):
+            return trying  # a try through a pinch runs until reached or given up
         gaps = {g.id: g for g in ctx.gaps}
         if self.search is not None:
             self.search.note_status(ctx.nav_status, self._frontier_goal)

@@ -208,7 +208,10 @@ class Mission:
                 self._nav_status = NavStatus.IDLE
                 return 0.0, 0.0
             self.nav.set_goal(decision.goal_xy)
-            cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s,
+            # a recovery through a pinch plans with the robot's own clearance
+            grid = (self.grid.squeezed(self.config.planning.narrow_passage_margin_m)
+                    if decision.squeeze else self.grid)
+            cmd = self.nav.step(T_map_robot, grid, self.config.sim.dt_s,
                                 self._live_scan_points_robot_xy())
             if cmd.blocked:  # the laser's bumper: the way ahead is narrower than the grid
                 self.grid_builder.add_contact(T_map_robot, forward=True)

@@ -123,6 +123,9 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         # body reaches but the planner's margin cuts off ("stuck" when either is > 0 at the end)
         "frontiers_given_up": getattr(getattr(mission.strategy, "search", None), "given_up", 0),
         "frontiers_cut_off": getattr(getattr(mission.strategy, "search", None), "cut_off", 0),
+        # tries of the robot's own way through such a pinch (explore.completion)
+        "pinches_tried": len(getattr(getattr(mission.strategy, "search", None),
+                                     "pinches_tried", [])),
         "finish_overhead": finish_overhead(exploration_m, to_95),
         "return_home_path_m": round(mission.return_home_path_m, 3),
         "returned_home": mission.returned_home,

@@ -29,11 +29,19 @@ _CLOSING_REACH_CELLS = 2  # dilation + erosion by a 3 x 3 structure
 _FULL_SHARE = 0.5  # a window larger than this share of the grid: recompute everything
 
 
-def state_from_counts(hits: np.ndarray, passes: np.ndarray, config: PlanningConfig) -> np.ndarray:
-    """int8 cell states: occupied wins where hits are a large enough share of observations."""
+def state_from_counts(hits: np.ndarray, passes: np.ndarray, config: PlanningConfig,
+                      driven: np.ndarray | None = None) -> np.ndarray:
+    """int8 cell states: occupied wins where hits are a large enough share of observations,
+    but never in a cell the robot's centre drove through (``driven`` counts, raytrace.
+    add_driven): a robot body stood there, so the hits are a wall drawn a little off (SLAM
+    drift, a doorway's scattered returns), not a wall -- costmap_2d clears the robot's
+    footprint from its obstacle layer the same way (footprint_clearing_enabled)."""
     seen = (hits + passes) > 0
     with np.errstate(invalid="ignore", divide="ignore"):
         occupied = (hits > 0) & (hits >= config.occupied_min_ratio * (hits + passes))
+    if driven is not None:
+        occupied &= driven == 0
+        seen = seen | (driven > 0)
     free = seen & ~occupied
     if config.fill_free_holes:
         # one-cell unknown holes between beams that diverge at long range
@@ -78,17 +86,19 @@ class GridLayers:
         self.window_updates = 0
 
     def update(self, hits: np.ndarray, passes: np.ndarray, origin_xy: np.ndarray,
-               changed: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
-        """(state, clearance_m) copies after the counts changed inside the boxes ``changed``
-        ([lo_xy, hi_xy] map-frame; every count outside them is as at the last call)."""
+               changed: list[tuple[np.ndarray, np.ndarray]], driven: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """(state, clearance_m) copies after the counts (hits, passes, driven) changed inside
+        the boxes ``changed`` ([lo_xy, hi_xy] map-frame; every count outside them is as at the
+        last call)."""
         box = self._cell_box(changed, origin_xy, hits.shape)
         moved = (self._state is None or self._state.shape != hits.shape
                  or not np.array_equal(self._origin_xy, origin_xy))
         if moved or (box is not None and
                      (box[1] - box[0]) * (box[3] - box[2]) > _FULL_SHARE * hits.size):
-            self._full(hits, passes, origin_xy)
+            self._full(hits, passes, origin_xy, driven)
         elif box is not None:
-            self._window(hits, passes, box)
+            self._window(hits, passes, box, driven)
         return self._state.copy(), self._clearance.copy()
 
     def _cell_box(self, changed, origin_xy, shape):
@@ -101,20 +111,21 @@ class GridLayers:
         c1, r1 = np.ceil((hi - origin_xy) / res).astype(int) + 1
         return _grow((r0, r1, c0, c1), 0, shape)
 
-    def _full(self, hits, passes, origin_xy) -> None:
+    def _full(self, hits, passes, origin_xy, driven) -> None:
         self.full_updates += 1
-        self._state = state_from_counts(hits, passes, self.config)
+        self._state = state_from_counts(hits, passes, self.config, driven)
         self._clearance = capped_clearance(self._state == OCCUPIED,
                                            self.config.grid_resolution_m, self.cap_m)
         self._origin_xy = np.array(origin_xy, dtype=float)
 
-    def _window(self, hits, passes, box) -> None:
+    def _window(self, hits, passes, box, driven) -> None:
         self.window_updates += 1
         shape = hits.shape
         states = _grow(box, _CLOSING_REACH_CELLS, shape)  # where states can change ...
         crop = _grow(states, _CLOSING_REACH_CELLS, shape)  # ... from the counts in here
+        driven_crop = None if driven is None else driven[_sl(crop)]
         self._state[_sl(states)] = state_from_counts(hits[_sl(crop)], passes[_sl(crop)],
-                                                     self.config)[_sl(states, crop)]
+                                                     self.config, driven_crop)[_sl(states, crop)]
         near = _grow(states, self._cap_cells, shape)  # where capped clearance can change ...
         crop = _grow(near, self._cap_cells, shape)  # ... from the occupied cells in here
         clearance = capped_clearance(self._state[_sl(crop)] == OCCUPIED,

@@ -24,7 +24,12 @@ from gnt_slam.planning.grid_layers import (
     GridLayers,
     state_from_counts,
 )
-from gnt_slam.planning.raytrace import accumulate_counts, keyframe_bounds, lattice_extent
+from gnt_slam.planning.raytrace import (
+    accumulate_counts,
+    add_driven,
+    keyframe_bounds,
+    lattice_extent,
+)
 from gnt_slam.slam.base import Keyframe
 
 log = logging.getLogger(__name__)
@@ -44,6 +49,7 @@ class OccupancyGrid:
         lethal_m: float | None = None,
         contact: np.ndarray | None = None,
         clearance_m: np.ndarray | None = None,
+        driven: np.ndarray | None = None,
     ):
         self.state = np.asarray(state, dtype=np.int8)
         self.origin_xy = np.asarray(origin_xy, dtype=float).reshape(2)
@@ -68,7 +74,12 @@ class OccupancyGrid:
             self.clearance_m = ndimage.distance_transform_edt(~self.occupied) * self.resolution_m
         else:
             self.clearance_m = np.full(self.state.shape, np.inf)
-        self.traversable = self.free & (self.clearance_m > self.lethal_m)
+        # cells the robot's centre drove through (GridBuilder): traversable whatever the
+        # walls drawn beside them, so a doorway the robot came in by, which the map then
+        # drew narrower (drift, a closure, scattered returns in its frame), keeps it a way
+        # out: the robot's own path is evidence the map's quantised walls are not
+        self.driven = np.zeros(self.state.shape, bool) if driven is None else driven
+        self.traversable = self.free & ((self.clearance_m > self.lethal_m) | self.driven)
         self.narrow = self.traversable & (self.clearance_m <= self.inflation_m)
         # bumper contacts (GridBuilder.add_contact): traversable, at a high planning cost
         self.contact = np.zeros(self.state.shape, bool) if contact is None else contact
@@ -87,11 +98,15 @@ class OccupancyGrid:
         origin_xy, shape = lattice_extent(lo, hi, res, planning_config.grid_chunk_cells)
         hits = np.zeros(shape, dtype=np.int32)
         passes = np.zeros(shape, dtype=np.int32)
+        driven = np.zeros(shape, dtype=np.int32)
         accumulate_counts(hits, passes, origin_xy, res, keyframes, max_range_m,
                           planning_config.ray_step_cells)
-        state = state_from_counts(hits, passes, planning_config)
+        add_driven(driven, origin_xy, res, [kf.T_map_robot[:2] for kf in keyframes],
+                   planning_config.driven_max_gap_m)
+        state = state_from_counts(hits, passes, planning_config, driven)
         return cls(state, origin_xy, res, robot_radius_m + planning_config.inflation_margin_m,
-                   lethal_m=robot_radius_m + planning_config.narrow_passage_margin_m)
+                   lethal_m=robot_radius_m + planning_config.narrow_passage_margin_m,
+                   driven=driven > 0)
 
     # --- geometry --------------------------------------------------------------------------
 
@@ -153,6 +168,20 @@ class OccupancyGrid:
     def clearance_at(self, points_xy: np.ndarray) -> np.ndarray:
         """Distance to the nearest occupied cell [m] (0 outside the grid)."""
         return self._lookup(self.clearance_m, points_xy, 0.0)
+
+    def squeezed(self, margin_m: float) -> OccupancyGrid:
+        """This grid with its lethal radius less ``margin_m`` (the planner's narrow-passage
+        margin: the robot's body alone), for the recovery through a pinch the margin closes
+        (explore.completion); one per grid and margin, so the navigator's caches hold."""
+        lethal_m = max(self.lethal_m - margin_m, 0.0)
+        cache = self.__dict__.setdefault("_squeezed", {})
+        if lethal_m not in cache:
+            grid = OccupancyGrid(self.state, self.origin_xy, self.resolution_m, self.inflation_m,
+                                 self.version, lethal_m, self.contact, self.clearance_m,
+                                 self.driven)
+            grid.epoch = self.epoch
+            cache[lethal_m] = grid
+        return cache[lethal_m]
 
     @cached_property
     def open(self) -> np.ndarray:
@@ -223,6 +252,7 @@ class GridBuilder:
         self._version = 0
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
+        self._driven = np.zeros((0, 0), dtype=np.int32)  # path samples per cell (add_driven)
         self._origin_xy = np.zeros(2)
         self._grid: OccupancyGrid | None = None
         self.contacts_xy: list[np.ndarray] = []  # bumper layer: where the robot touched a wall
@@ -264,12 +294,12 @@ class GridBuilder:
         self._moved = False
         self._version += 1
         state, clearance_m = self._layers.update(self._hits, self._passes, self._origin_xy,
-                                                 self._dirty)
+                                                 self._dirty, self._driven)
         self._dirty = []
         self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
                                    self.inflation_m, version=self._version,
                                    lethal_m=self.lethal_m, contact=self._contact_mask(state.shape),
-                                   clearance_m=clearance_m)
+                                   clearance_m=clearance_m, driven=self._driven > 0)
         self._grid.epoch = self.full_rebuilds  # changes when many keyframes were re-integrated
         return self._grid
 
@@ -311,6 +341,11 @@ class GridBuilder:
         np.maximum(self._passes, 0, out=self._passes)
         for i in moved:
             self._integrated_T[i] = keyframes[i].T_map_robot.copy()
+        # the driven path joins each keyframe to the next: drawn again whole (a few samples
+        # per keyframe, so this is cheap beside the beams above)
+        self._driven[:] = 0
+        add_driven(self._driven, self._origin_xy, res, np.array(self._integrated_T)[:, :2],
+                   self.config.driven_max_gap_m)
 
     def add_contact(self, T_map_robot: np.ndarray, forward: bool) -> None:
         """The bumper: the robot was blocked while driving (forward or backward). The place it
@@ -351,6 +386,7 @@ class GridBuilder:
         self._backlog = self._big_correction = False
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
+        self._driven = np.zeros((0, 0), dtype=np.int32)
 
     def _integrate(self, keyframes: Sequence[Keyframe]) -> None:
         bounds = keyframe_bounds(keyframes, self.max_range_m)
@@ -359,6 +395,12 @@ class GridBuilder:
         accumulate_counts(self._hits, self._passes, self._origin_xy,
                           self.config.grid_resolution_m, keyframes, self.max_range_m,
                           self.config.ray_step_cells)
+        # the driven path: from the last keyframe integrated (as it was integrated) through
+        # the new ones
+        poses_xy = [T[:2] for T in self._integrated_T[-1:]]
+        poses_xy += [kf.T_map_robot[:2] for kf in keyframes]
+        add_driven(self._driven, self._origin_xy, self.config.grid_resolution_m,
+                   np.array(poses_xy), self.config.driven_max_gap_m)
         self.n_integrated += len(keyframes)
         self._integrated_T.extend(kf.T_map_robot.copy() for kf in keyframes)
 
@@ -375,8 +417,10 @@ class GridBuilder:
         off_col, off_row = np.rint((self._origin_xy - origin_xy) / res).astype(int)
         hits = np.zeros(shape, dtype=np.int32)
         passes = np.zeros(shape, dtype=np.int32)
+        driven = np.zeros(shape, dtype=np.int32)
         if h and w:
-            hits[off_row:off_row + h, off_col:off_col + w] = self._hits
-            passes[off_row:off_row + h, off_col:off_col + w] = self._passes
+            window = np.s_[off_row:off_row + h, off_col:off_col + w]
+            hits[window], passes[window], driven[window] = self._hits, self._passes, self._driven
             log.debug("grid grown from %s to %s cells", (h, w), shape)
-        self._hits, self._passes, self._origin_xy = hits, passes, origin_xy
+        self._hits, self._passes, self._driven = hits, passes, driven
+        self._origin_xy = origin_xy

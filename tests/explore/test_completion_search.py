@@ -67,3 +67,49 @@ def test_a_robot_its_planners_margin_cuts_off_from_its_map_is_not_complete():
         search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
         assert search.next_frontier(ctx) is None
         assert search.complete == complete and (search.cut_off > 0) == (not complete)
+
+
+def test_the_robot_tries_its_own_way_through_the_pinch_once():
+    """The narrow doorway of the split room: the search offers a try at a place just beyond it
+    (the recovery), reachable when the grid is planned with the robot's own clearance and not
+    with the planner's margin; the try runs until the navigator reached or gave up its goal,
+    and once tried, that side of the pinch is not offered again."""
+    robot_xy = np.array([2.5, 3.0])
+    grid = _split_room(True)
+    ctx = DecisionContext(step=100, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
+                          nav_status=NavStatus.IDLE, path_cost=lambda xy: np.zeros(len(xy)),
+                          dist_field=lambda: DistanceField(grid, PlanningConfig(), robot_xy),
+                          is_blacklisted=lambda xy: False)
+    search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
+    assert search.next_frontier(ctx) is None and not search.complete
+    squeeze = search.pinch()
+    pinch_xy = squeeze.goal_xy
+    assert squeeze.squeeze and 4.2 < pinch_xy[0] < 5.0 and 2.6 < pinch_xy[1] < 3.5
+    cell = grid.world_to_cell(pinch_xy)[0]
+    assert not np.isfinite(DistanceField(grid, PlanningConfig(), robot_xy).cost[tuple(cell)])
+    body = DistanceField(grid.squeezed(0.1), PlanningConfig(), robot_xy)
+    assert np.isfinite(body.cost[tuple(cell)])
+    assert search.trying(NavStatus.MOVING).goal_xy is pinch_xy  # under way ...
+    assert search.trying(NavStatus.STUCK) is None  # ... until given up
+    assert search.next_frontier(ctx) is None and search.pinch() is None  # tried once
+
+
+def test_a_pinch_the_robot_was_stopped_in_no_longer_keeps_the_run_open():
+    """Where the live scan stopped the robot (contact cells across the doorway), the body is
+    not taken to fit: the split room is complete; cells the robot drove through stay open
+    whatever the contacts (the doorway it came in by): the unseen half is a frontier to go to."""
+    robot_xy = np.array([2.5, 3.0])
+    base = _split_room(True)
+    contact = np.zeros(base.shape, bool)
+    contact[27:34, 39:43] = True
+    for driven in (None, contact):
+        grid = OccupancyGrid(base.state, base.origin_xy, 0.1, 0.4, lethal_m=0.35,
+                             contact=contact, driven=driven)
+        field = DistanceField(grid, PlanningConfig(), robot_xy)
+        ctx = DecisionContext(step=100, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
+                              nav_status=NavStatus.IDLE, path_cost=lambda xy: np.zeros(len(xy)),
+                              dist_field=lambda field=field: field,
+                              is_blacklisted=lambda xy: False)
+        search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
+        frontier = search.next_frontier(ctx)
+        assert (frontier is None) == (driven is None) and search.complete

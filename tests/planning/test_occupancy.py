@@ -196,7 +196,8 @@ def test_builder_layers_kept_in_windows_equal_a_whole_grid_computation(scene, pl
             for kf in kfs[k - 12:k - 6]:
                 kf.T_map_robot = kf.T_map_robot + np.array([0.08, -0.05, 0.01])
         grid = builder.update(_fake_mapper(kfs[:k], rebuilds=rebuilds))
-        state = state_from_counts(builder._hits, builder._passes, planning_config)
+        state = state_from_counts(builder._hits, builder._passes, planning_config,
+                                  builder._driven)
         assert np.array_equal(grid.state, state), k
         cap_m = builder._layers.cap_m
         clearance = capped_clearance(state == OCCUPIED, grid.resolution_m, cap_m)
@@ -210,7 +211,8 @@ def test_builder_layers_kept_in_windows_equal_a_whole_grid_computation(scene, pl
     window = np.s_[off[1]:off[1] + h, off[0]:off[0] + w]
     assert np.mean(grid.state[window] != batch.state) < 0.002  # cell-edge rounding only
     exact = OccupancyGrid(grid.state, grid.origin_xy, grid.resolution_m, grid.inflation_m,
-                          lethal_m=grid.lethal_m)  # uncapped clearance of the same states
+                          lethal_m=grid.lethal_m, driven=grid.driven)  # uncapped clearance
+    assert np.array_equal(grid.driven[window], batch.driven)
     for layer in ("traversable", "narrow", "free", "known"):
         assert np.array_equal(getattr(grid, layer), getattr(exact, layer)), layer
     assert np.array_equal(cost_factor(grid, planning_config), cost_factor(exact, planning_config))
@@ -244,3 +246,30 @@ def test_moved_keyframes_wait_in_a_backlog_and_drain_to_the_unbounded_grid(scene
     assert np.array_equal(bounded._passes, unbounded._passes)
     assert np.array_equal(grids[-1].state, expected.state)
     assert np.array_equal(grids[-1].clearance_m, expected.clearance_m)
+
+
+def test_the_doorway_the_robot_drove_through_stays_a_way_back(scene, planning_config):
+    """A 0.45 m doorway for a 0.4 m robot: its grid walls sit a quarter metre from the door's
+    middle, inside the planner's lethal radius, so a map seen from afar shuts it. The keyframes
+    of a robot that drove through keep the cells under its centre free and traversable (and a
+    stray return in the door is not a wall there), so the room it came from stays reachable;
+    a step longer than ``driven_max_gap_m`` (a relocalisation) is not drawn."""
+    from gnt_slam.planning.paths import DistanceField
+
+    door = np.array([[5.05, 0.05, 5.05, 4.775], [5.05, 5.225, 5.05, 9.95]])
+    walls = np.vstack([scene.box(0.05, 0.05, 9.95, 9.95), door])
+    seen_from_afar = scene.keyframes(walls, [(2.0, 5.0, 0.0), (8.0, 5.0, np.pi)], n_beams=720)
+    shut = OccupancyGrid.from_keyframes(seen_from_afar, planning_config, 8.0, 0.2)
+    driven = [(2.0 + 0.4 * i, 5.0, 0.0) for i in range(16)]
+    kfs = scene.keyframes(walls, driven, n_beams=720)
+    kfs[7].points_robot_xy = np.vstack([kfs[7].points_robot_xy, [[0.25, 0.0]]])  # in the door
+    opened = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    door_rc = opened.world_to_cell(np.array([5.05, 5.0]))[0]
+    for grid, reach in ((shut, False), (opened, True)):
+        field = DistanceField(grid, planning_config, np.array([2.0, 5.0]))
+        far_rc = grid.world_to_cell(np.array([8.0, 5.0]))[0]
+        assert np.isfinite(field.cost[tuple(far_rc)]) == reach
+    assert opened.state[tuple(door_rc)] == FREE and opened.driven[tuple(door_rc)]
+    assert opened.narrow[tuple(door_rc)]  # traversable at the narrow-passage cost
+    jumped = [kfs[0], kfs[-1]]  # 6 m apart: no path drawn between them
+    assert OccupancyGrid.from_keyframes(jumped, planning_config, 8.0, 0.2).driven.sum() == 2
