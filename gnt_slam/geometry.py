@@ -99,6 +99,17 @@ def se2_exp(xi: np.ndarray) -> np.ndarray:
                             wrap_angle(xi[:, 2])])
 
 
+def sample_segments(a_xy: np.ndarray, b_xy: np.ndarray, spacing_m: float) -> np.ndarray:
+    """(M, 2) points along the segments a[i] -> b[i] (N, 2 each), both ends included, no two
+    neighbours farther apart than ``spacing_m`` (vectorised over the segments)."""
+    a_xy = np.asarray(a_xy, dtype=float).reshape(-1, 2)
+    e_xy = np.asarray(b_xy, dtype=float).reshape(-1, 2) - a_xy
+    n = np.ceil(np.hypot(*e_xy.T) / spacing_m).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(a_xy)), n)
+    t = (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) / np.repeat(np.maximum(n - 1, 1), n)
+    return a_xy[seg] + t[:, None] * e_xy[seg]
+
+
 def interpolate_poses(t_query_s: np.ndarray, t_s: np.ndarray, T_a_b: np.ndarray) -> np.ndarray:
     """Poses (M, 3) at ``t_query_s`` by SE(2) interpolation of stamped poses (t_s (N,)
     non-decreasing, T_a_b (N, 3); of two equal stamps the first counts):

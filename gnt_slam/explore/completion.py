@@ -28,9 +28,10 @@ Before it ends so, the robot tries its way through (:meth:`FrontierSearch.pinch`
 traversable cell just beyond the pinch, each place once), planning with its own clearance
 instead of the planner's margin -- Nav2's recovery behaviours shrink the costmap's inflation
 the same way. Its live-scan safety check and bumper settle whether the opening is real: where
-they stopped the robot (contact cells), the body is not taken to fit any more, so a pinch the
-robot tried and could not pass no longer keeps the run open. The cells the robot drove
-through stay open to the body whatever the contacts (a doorway it came in by).
+they stopped the robot during a try (the contact cells drawn meanwhile), the body is not
+taken to fit any more, so a pinch the robot tried and could not pass no longer keeps the run
+open; contacts from other times (a doorway grazed on the way) do not count. The cells the
+robot drove through stay open whatever the contacts (a doorway it came in by).
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ class FrontierSearch:
         self.pinch_xy: np.ndarray | None = None  # where to try the body's way to them
         self.pinches_tried: list[np.ndarray] = []
         self._trying_xy: np.ndarray | None = None  # the try under way
+        self._contacts_before_xy = np.zeros((0, 2))  # contact cells when it began
+        self._stopped_xy = np.zeros((0, 2))  # contact cells drawn during tries
 
     def note_status(self, status: NavStatus, goal_xy: np.ndarray | None) -> None:
         """Call once a step with the navigator's status for the goal that was being driven to."""
@@ -100,7 +103,7 @@ class FrontierSearch:
         a pinch between the robot and the rest of its map narrower than the planner's
         margin. Sets ``pinch_xy``, where to try it."""
         fits = grid.free & (grid.clearance_m > grid.lethal_m - self.body_margin_m)
-        body = (fits & ~grid.contact) | grid.traversable
+        body = (fits & ~self._cells_of(grid, self._stopped_xy)) | grid.traversable
         labels, _ = ndimage.label(body, structure=EIGHT_NEIGHBOURS)
         cell = grid.world_to_cell(np.asarray(T_map_robot, float)[:2].reshape(1, 2))[0]
         if not grid.in_bounds(cell[None])[0]:
@@ -142,20 +145,36 @@ class FrontierSearch:
             return None
         return cells_xy[np.argmin(np.hypot(*(cells_xy - robot_xy).T))].copy()
 
-    def pinch(self) -> Decision | None:
+    def pinch(self, grid) -> Decision | None:
         """The try of the body's way through a pinch the planner's margin closes, when the
-        last search found nothing else (once per place; None: no pinch, or all tried)."""
+        last search (on ``grid``) found nothing else (once per place; None: no pinch, or all
+        tried)."""
         if self.pinch_xy is None or not self.cut_off:
             return None
         self.pinches_tried.append(self.pinch_xy)
         self._trying_xy = self.pinch_xy
+        self._contacts_before_xy = grid.cell_to_world(np.argwhere(grid.contact))
         return self._squeeze()
 
-    def trying(self, status: NavStatus) -> Decision | None:
-        """The try under way, until the navigator reached its goal or gave it up."""
-        if self._trying_xy is not None and status in (NavStatus.REACHED, *FAILED):
+    def trying(self, ctx: DecisionContext) -> Decision | None:
+        """The try under way, until the navigator reached its goal or gave it up; the
+        contact cells drawn meanwhile (the live scan or the bumper stopped the robot) are
+        where the body is no longer taken to fit."""
+        if self._trying_xy is not None and ctx.nav_status in (NavStatus.REACHED, *FAILED):
+            grid = ctx.grid
+            new = grid.contact & ~self._cells_of(grid, self._contacts_before_xy)
+            self._stopped_xy = np.vstack([self._stopped_xy, grid.cell_to_world(np.argwhere(new))])
             self._trying_xy = None
         return None if self._trying_xy is None else self._squeeze()
+
+    @staticmethod
+    def _cells_of(grid, xy: np.ndarray) -> np.ndarray:
+        """Bool (H, W): the cells of ``grid`` holding the map-frame points (N, 2)."""
+        mask = np.zeros(grid.shape, bool)
+        cells = grid.world_to_cell(xy)
+        cells = cells[grid.in_bounds(cells)]
+        mask[cells[:, 0], cells[:, 1]] = True
+        return mask
 
     def _squeeze(self) -> Decision:
         return Decision(self._trying_xy, target="through a pinch", squeeze=True)

@@ -26,7 +26,7 @@ class FrontierStrategy:
                                      planning.narrow_passage_margin_m)
 
     def decide(self, ctx: DecisionContext) -> Decision:
-        if (trying := self.search.trying(ctx.nav_status)) is not None:
+        if (trying := self.search.trying(ctx)) is not None:
             return trying  # a try through a pinch runs until reached or given up
         self.search.note_status(ctx.nav_status, self.goal_xy)
         if ctx.nav_status in FAILED:  # the navigator has blacklisted it
@@ -38,7 +38,7 @@ class FrontierStrategy:
         self._last_choice_step = ctx.step
         if frontier is None:
             self.goal_xy = None
-            if (squeeze := self.search.pinch()) is not None:  # one more way before the end
+            if (squeeze := self.search.pinch(ctx.grid)) is not None:  # one more way before the end
                 return squeeze
             return Decision(None, done=True, complete=self.search.complete)
         self.goal_xy = np.asarray(frontier.goal_xy, dtype=float)

@@ -330,21 +330,22 @@ class GntStrategy:
         if due or ctx.nav_status in (NavStatus.REACHED, *FAILED):
             self._frontier_goal = None
 
-    def _finish(self) -> Decision:
+    def _finish(self, grid) -> Decision:
         """No leaf and no frontier left to go to: with the frontier search the map has the
-        last word (no reachable frontier is left, so the run is complete); the pure tree is
-        complete when every leaf is primitive."""
+        last word (no reachable frontier is left, so the run is complete -- or one more try
+        through a pinch comes first, ``explore.completion``); the pure tree is complete when
+        every leaf is primitive."""
         self.leaves_closed_by["unresolved"] = (len(self.tree.non_primitive_leaves())
                                                + len(self.tree.orphans))
         if self.search is not None:  # the map's word: no frontier left, not only blacklisted
-            if (squeeze := self.search.pinch()) is not None:  # ... nor only beyond the margin
+            if (squeeze := self.search.pinch(grid)) is not None:  # ... nor only beyond the margin
                 return squeeze
             return Decision(None, done=True, complete=self.search.complete)
         return Decision(None, done=True, complete=self.tree.is_complete())
 
     def decide(self, ctx: DecisionContext) -> Decision:
         self._update_tree(ctx)  # 1
-        if self.search is not None and (trying := self.search.trying(ctx.nav_status)):
+        if self.search is not None and (trying := self.search.trying(ctx)):
             return trying  # a try through a pinch runs until reached or given up
         gaps = {g.id: g for g in ctx.gaps}
         if self.search is not None:
@@ -368,4 +369,4 @@ class GntStrategy:
             return Decision(self._frontier_goal, target="frontier")
         if self.tree.applies < self.config.warmup_steps:
             return Decision(None, target="waiting for gaps")
-        return self._finish()
+        return self._finish(ctx.grid)

@@ -86,6 +86,7 @@ class Mission:
         self.grid = None
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
+        self._squeezing = False  # the last decision was a try through a pinch
         self._obs = self.sim.reset()
         self.false_closures = FalseClosureInjector(config.sim.faults.events,
                                                    self.sim.fault_rng["closures"])
@@ -207,6 +208,9 @@ class Mission:
                 self.nav.cancel()
                 self._nav_status = NavStatus.IDLE
                 return 0.0, 0.0
+            if decision.squeeze and not self._squeezing:
+                self.nav.cancel()  # a try is a goal of its own, however near the last one
+            self._squeezing = decision.squeeze
             self.nav.set_goal(decision.goal_xy)
             # a recovery through a pinch plans with the robot's own clearance
             grid = (self.grid.squeezed(self.config.planning.narrow_passage_margin_m)

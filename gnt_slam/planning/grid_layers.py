@@ -32,16 +32,17 @@ _FULL_SHARE = 0.5  # a window larger than this share of the grid: recompute ever
 def state_from_counts(hits: np.ndarray, passes: np.ndarray, config: PlanningConfig,
                       driven: np.ndarray | None = None) -> np.ndarray:
     """int8 cell states: occupied wins where hits are a large enough share of observations,
-    but never in a cell the robot's centre drove through (``driven`` counts, raytrace.
-    add_driven): a robot body stood there, so the hits are a wall drawn a little off (SLAM
-    drift, a doorway's scattered returns), not a wall -- costmap_2d clears the robot's
-    footprint from its obstacle layer the same way (footprint_clearing_enabled)."""
+    but never in a cell the robot's centre drove through (bool ``driven``, raytrace.
+    mark_driven): a robot body stood there, so its hits are a wall drawn a little off (SLAM
+    drift, a doorway's scattered returns), not a wall. costmap_2d clears the cells under the
+    robot's footprint from its obstacle layer for the same reason (footprint_clearing_enabled);
+    here only the cells under its centre, which no wall can share with a correct pose."""
     seen = (hits + passes) > 0
     with np.errstate(invalid="ignore", divide="ignore"):
         occupied = (hits > 0) & (hits >= config.occupied_min_ratio * (hits + passes))
     if driven is not None:
-        occupied &= driven == 0
-        seen = seen | (driven > 0)
+        occupied &= ~driven
+        seen |= driven
     free = seen & ~occupied
     if config.fill_free_holes:
         # one-cell unknown holes between beams that diverge at long range

@@ -26,9 +26,9 @@ from gnt_slam.planning.grid_layers import (
 )
 from gnt_slam.planning.raytrace import (
     accumulate_counts,
-    add_driven,
     keyframe_bounds,
     lattice_extent,
+    mark_driven,
 )
 from gnt_slam.slam.base import Keyframe
 
@@ -98,15 +98,15 @@ class OccupancyGrid:
         origin_xy, shape = lattice_extent(lo, hi, res, planning_config.grid_chunk_cells)
         hits = np.zeros(shape, dtype=np.int32)
         passes = np.zeros(shape, dtype=np.int32)
-        driven = np.zeros(shape, dtype=np.int32)
+        driven = np.zeros(shape, dtype=bool)
         accumulate_counts(hits, passes, origin_xy, res, keyframes, max_range_m,
                           planning_config.ray_step_cells)
-        add_driven(driven, origin_xy, res, [kf.T_map_robot[:2] for kf in keyframes],
-                   planning_config.driven_max_gap_m)
+        mark_driven(driven, origin_xy, res, [kf.T_map_robot[:2] for kf in keyframes],
+                    planning_config.driven_max_gap_m)
         state = state_from_counts(hits, passes, planning_config, driven)
         return cls(state, origin_xy, res, robot_radius_m + planning_config.inflation_margin_m,
                    lethal_m=robot_radius_m + planning_config.narrow_passage_margin_m,
-                   driven=driven > 0)
+                   driven=driven)
 
     # --- geometry --------------------------------------------------------------------------
 
@@ -252,7 +252,7 @@ class GridBuilder:
         self._version = 0
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
-        self._driven = np.zeros((0, 0), dtype=np.int32)  # path samples per cell (add_driven)
+        self._driven = np.zeros((0, 0), dtype=bool)  # under the robot's centre (mark_driven)
         self._origin_xy = np.zeros(2)
         self._grid: OccupancyGrid | None = None
         self.contacts_xy: list[np.ndarray] = []  # bumper layer: where the robot touched a wall
@@ -299,7 +299,7 @@ class GridBuilder:
         self._grid = OccupancyGrid(state, self._origin_xy, self.config.grid_resolution_m,
                                    self.inflation_m, version=self._version,
                                    lethal_m=self.lethal_m, contact=self._contact_mask(state.shape),
-                                   clearance_m=clearance_m, driven=self._driven > 0)
+                                   clearance_m=clearance_m, driven=self._driven.copy())
         self._grid.epoch = self.full_rebuilds  # changes when many keyframes were re-integrated
         return self._grid
 
@@ -341,11 +341,25 @@ class GridBuilder:
         np.maximum(self._passes, 0, out=self._passes)
         for i in moved:
             self._integrated_T[i] = keyframes[i].T_map_robot.copy()
-        # the driven path joins each keyframe to the next: drawn again whole (a few samples
-        # per keyframe, so this is cheap beside the beams above)
-        self._driven[:] = 0
-        add_driven(self._driven, self._origin_xy, res, np.array(self._integrated_T)[:, :2],
-                   self.config.driven_max_gap_m)
+        self._redraw_driven(shift_m > 0.5 * res, moved)
+
+    def _redraw_driven(self, shifted: np.ndarray, moved: np.ndarray) -> None:
+        """The driven path joins each keyframe to the next as integrated: drawn again whole
+        (a few samples per keyframe) after re-integration, without the steps between a
+        keyframe still waiting in the backlog and one that is not (their ends lie in two
+        different corrections); the cells that changed join the windows to update."""
+        waiting = shifted.copy()
+        waiting[moved] = False
+        before = self._driven.copy()
+        self._driven[:] = False
+        mark_driven(self._driven, self._origin_xy, self.config.grid_resolution_m,
+                    np.array(self._integrated_T)[:, :2], self.config.driven_max_gap_m,
+                    breaks=waiting[1:] != waiting[:-1])
+        changed_rc = np.argwhere(before != self._driven)
+        if len(changed_rc):
+            res = self.config.grid_resolution_m
+            lo_xy = self._origin_xy + changed_rc.min(axis=0)[::-1] * res
+            self._dirty.append((lo_xy, self._origin_xy + (changed_rc.max(axis=0)[::-1] + 1) * res))
 
     def add_contact(self, T_map_robot: np.ndarray, forward: bool) -> None:
         """The bumper: the robot was blocked while driving (forward or backward). The place it
@@ -386,7 +400,7 @@ class GridBuilder:
         self._backlog = self._big_correction = False
         self._hits = np.zeros((0, 0), dtype=np.int32)
         self._passes = np.zeros((0, 0), dtype=np.int32)
-        self._driven = np.zeros((0, 0), dtype=np.int32)
+        self._driven = np.zeros((0, 0), dtype=bool)
 
     def _integrate(self, keyframes: Sequence[Keyframe]) -> None:
         bounds = keyframe_bounds(keyframes, self.max_range_m)
@@ -399,8 +413,10 @@ class GridBuilder:
         # the new ones
         poses_xy = [T[:2] for T in self._integrated_T[-1:]]
         poses_xy += [kf.T_map_robot[:2] for kf in keyframes]
-        add_driven(self._driven, self._origin_xy, self.config.grid_resolution_m,
-                   np.array(poses_xy), self.config.driven_max_gap_m)
+        drawn = mark_driven(self._driven, self._origin_xy, self.config.grid_resolution_m,
+                            np.array(poses_xy), self.config.driven_max_gap_m)
+        if drawn is not None:  # the step from the last keyframe reaches behind the new box
+            self._dirty.append(drawn)
         self.n_integrated += len(keyframes)
         self._integrated_T.extend(kf.T_map_robot.copy() for kf in keyframes)
 
@@ -417,7 +433,7 @@ class GridBuilder:
         off_col, off_row = np.rint((self._origin_xy - origin_xy) / res).astype(int)
         hits = np.zeros(shape, dtype=np.int32)
         passes = np.zeros(shape, dtype=np.int32)
-        driven = np.zeros(shape, dtype=np.int32)
+        driven = np.zeros(shape, dtype=bool)
         if h and w:
             window = np.s_[off_row:off_row + h, off_col:off_col + w]
             hits[window], passes[window], driven[window] = self._hits, self._passes, self._driven

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from gnt_slam.geometry import transform_points
+from gnt_slam.geometry import sample_segments, transform_points
 from gnt_slam.slam.base import Keyframe
 
 _KEYFRAMES_PER_BATCH = 24  # bounds the memory of the sample arrays (~181 beams x 160 samples)
@@ -121,24 +121,23 @@ def accumulate_counts(
         hits += sign * np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
 
 
-def add_driven(counts: np.ndarray, origin_xy: np.ndarray, resolution_m: float,
-               poses_xy: np.ndarray, max_gap_m: float) -> None:
-    """Count into ``counts`` (caller-owned, like the hit counts) the cells under the robot's
-    centre along its keyframe poses (K, 2), in order: each pose and the straight step to the
-    next one where the two are at most ``max_gap_m`` apart (between keyframes the robot drove
-    about straight; across a longer gap -- dropped scans, a relocalisation -- its way is not
-    known). Samples every half cell, so the cells of a step are 8-connected."""
+def mark_driven(driven: np.ndarray, origin_xy: np.ndarray, resolution_m: float,
+                poses_xy: np.ndarray, max_gap_m: float, breaks: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray] | None:
+    """Set in the (caller-owned) bool ``driven`` the cells under the robot's centre along its
+    keyframe poses (K, 2), in order: each pose, and the straight step to the next one where
+    the two are at most ``max_gap_m`` apart and ``breaks`` (K - 1, optional) is False (between
+    keyframes the robot drove about straight; across a longer gap -- dropped scans, a
+    relocalisation -- its way is not known). Samples every half cell, so the cells of a step
+    are 8-connected. Returns the map-frame box [lo_xy, hi_xy] of what was drawn (None:
+    nothing)."""
     poses_xy = np.asarray(poses_xy, dtype=float).reshape(-1, 2)
     if not len(poses_xy):
-        return
-    step_xy = np.diff(poses_xy, axis=0)
-    step_m = np.hypot(*step_xy.T)
-    keep = step_m <= max_gap_m
-    n = np.ceil(step_m[keep] / (0.5 * resolution_m)).astype(np.int64) + 1
-    t = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
-    t = t / np.repeat(np.maximum(n - 1, 1), n)
-    along_xy = np.repeat(poses_xy[:-1][keep], n, axis=0) + t[:, None] * np.repeat(
-        step_xy[keep], n, axis=0)
+        return None
+    keep = np.hypot(*np.diff(poses_xy, axis=0).T) <= max_gap_m
+    if breaks is not None:
+        keep &= ~breaks
+    along_xy = sample_segments(poses_xy[:-1][keep], poses_xy[1:][keep], 0.5 * resolution_m)
     samples_xy = np.concatenate([poses_xy, along_xy])
-    np.add.at(counts.reshape(-1), _flat_cells(samples_xy, origin_xy, resolution_m,
-                                              counts.shape), 1)
+    driven.reshape(-1)[_flat_cells(samples_xy, origin_xy, resolution_m, driven.shape)] = True
+    return samples_xy.min(axis=0), samples_xy.max(axis=0)

@@ -20,6 +20,8 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from shapely.geometry.base import BaseGeometry
 
+from gnt_slam.geometry import sample_segments
+
 log = logging.getLogger(__name__)
 
 _DIST_CHUNK = 1_000_000  # max points x segments evaluated at once
@@ -115,12 +117,7 @@ def rasterise_segments(segments_xy, origin_xy, resolution_m, shape) -> np.ndarra
     mask = np.zeros(shape, dtype=bool)
     if len(segments_xy) == 0:
         return mask
-    a, b = segments_xy[:, :2], segments_xy[:, 2:]
-    n = np.ceil(np.linalg.norm(b - a, axis=1) / (0.25 * resolution_m)).astype(int) + 1
-    seg_idx = np.repeat(np.arange(len(segments_xy)), n)
-    starts = np.repeat(np.cumsum(n) - n, n)
-    s = (np.arange(n.sum()) - starts) / np.repeat(np.maximum(n - 1, 1), n)
-    pts = a[seg_idx] + s[:, None] * (b - a)[seg_idx]
+    pts = sample_segments(segments_xy[:, :2], segments_xy[:, 2:], 0.25 * resolution_m)
     ij = np.floor((pts - origin_xy) / resolution_m).astype(int)
     ok = (ij[:, 0] >= 0) & (ij[:, 0] < shape[1]) & (ij[:, 1] >= 0) & (ij[:, 1] < shape[0])
     mask[ij[ok, 1], ij[ok, 0]] = True

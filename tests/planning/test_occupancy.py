@@ -273,3 +273,22 @@ def test_the_doorway_the_robot_drove_through_stays_a_way_back(scene, planning_co
     assert opened.narrow[tuple(door_rc)]  # traversable at the narrow-passage cost
     jumped = [kfs[0], kfs[-1]]  # 6 m apart: no path drawn between them
     assert OccupancyGrid.from_keyframes(jumped, planning_config, 8.0, 0.2).driven.sum() == 2
+
+
+def test_the_step_between_two_keyframes_is_cleared_in_the_incremental_grid(scene,
+                                                                            planning_config):
+    """A stray return on the step between two keyframes 1 m apart, which the later keyframe's
+    forward-looking beams do not reach back to: the builder's grid, which updates only the
+    windows that changed, clears it as the build from scratch does."""
+    kfs = scene.keyframes(scene.box(-1, -1, 9, 5), [(2.0, 2.0, 0.0), (3.0, 2.0, 0.0)],
+                          n_beams=181, fov_rad=np.pi)
+    kfs[0].points_robot_xy = np.vstack([kfs[0].points_robot_xy, np.full((30, 2), [0.15, 0.0])])
+    builder = GridBuilder(planning_config, 8.0, 0.2)
+    builder.update(_fake_mapper(kfs[:1]))
+    stray_rc = builder.grid.world_to_cell(np.array([2.15, 2.0]))[0]
+    assert builder.grid.state[tuple(stray_rc)] == OCCUPIED  # one keyframe: a wall for now
+    grid = builder.update(_fake_mapper(kfs))
+    batch = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    batch_rc = batch.world_to_cell(np.array([2.15, 2.0]))[0]
+    assert grid.state[tuple(stray_rc)] == batch.state[tuple(batch_rc)] == FREE
+    assert grid.traversable[tuple(stray_rc)]
