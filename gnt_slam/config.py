@@ -322,7 +322,13 @@ class FrontierConfig(_Section):
 
 
 class ExploreConfig(_Section):
-    max_steps: int = Field(8000, ge=1)  # a safety cap: runs end by the completion test
+    # a safety cap (runs end by the completion test): None scales it with the building, as
+    # the path to explore it grows with its floor area -- max(min_steps, steps_per_m2 x the
+    # world's free area), explore.run.step_cap; a fixed 8,000 cut off the 51 x 58 m
+    # collection1 plan still exploring at coverage 0.97
+    max_steps: int | None = Field(None, ge=1)
+    min_steps: int = Field(8000, ge=1)
+    steps_per_m2: float = Field(20.0, gt=0.0)
     return_home: bool = False  # drive back to the start when exploration ends
     max_path_m: float | None = Field(None, gt=0.0)  # stop at this odometry path [m] ("budget")
     strategy: str = Field("gnt", pattern="^(gnt|frontier)$")

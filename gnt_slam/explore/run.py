@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import resource
 import time
 from pathlib import Path
@@ -12,6 +13,7 @@ from pydantic import ValidationError
 from tqdm import tqdm
 
 from gnt_slam.config import (
+    ExploreConfig,
     GntSlamConfig,
     dump_config,
     fault_preset,
@@ -169,6 +171,15 @@ def write_run_folder(folder: Path, mission: Mission, metrics: dict, gif: bool) -
         write_gif(folder / "exploration.gif", mission)
 
 
+def step_cap(explore: ExploreConfig, free_area_m2: float) -> int:
+    """The step cap of a run: ``max_steps`` if set, else max(min_steps, steps_per_m2 x the
+    world's free area). The harness sets it from the world (the robot never reads it): a
+    safety net that scales with the building, never the way a run is meant to end."""
+    if explore.max_steps is not None:
+        return explore.max_steps
+    return max(explore.min_steps, math.ceil(explore.steps_per_m2 * free_area_m2))
+
+
 def run_explore(
     world: str,
     strategy: str = "gnt",
@@ -192,6 +203,8 @@ def run_explore(
         config = resolve_config(config_path, strategy, mapping, seed, max_steps, return_home,
                                 max_path_m, faults)
     world_obj = load_world(world)
+    if config.explore.max_steps is None:  # the harness's cap, written to config.yaml
+        config.explore.max_steps = step_cap(config.explore, world_obj.free_region.area)
     recorder = MissionRecorder(snapshot_every=GIF_EVERY_STEPS if gif else STORY_EVERY_STEPS)
     mission = Mission(world_obj, config, recorder)
     live = make_live_view(rrd_path, viewer, config.rerun, name=world_obj.name)

@@ -47,8 +47,9 @@ def supported_points(points_robot_xy: np.ndarray) -> np.ndarray:
 
 
 def admissible_speed(v_mps: float, omega_radps: float, points_robot_xy: np.ndarray,
-                     clearance_m: float, horizon_s: float) -> float:
-    """v_adm = min(v, s_free / horizon_s) on the arc of (v, omega) (module docstring)."""
+                     clearance_m: float, horizon_s: float, floor_m: float = 0.0) -> float:
+    """v_adm = min(v, s_free / horizon_s) on the arc of (v, omega) (module docstring); no
+    sample of the arc nearer the scan than ``floor_m``, however near the robot is now."""
     t_s = horizon_s * np.arange(1, _ARC_SAMPLES + 1) / _ARC_SAMPLES
     arc_xy = unicycle_arc(np.zeros(3), v_mps, omega_radps, t_s)[:, :2]
     d_m = np.hypot(*(arc_xy[:, None, :] - points_robot_xy[None, :, :]).transpose(2, 0, 1))
@@ -57,7 +58,10 @@ def admissible_speed(v_mps: float, omega_radps: float, points_robot_xy: np.ndarr
     # drive along it or away from it
     d_m = d_m.min(axis=1)
     now_m = float(np.hypot(*points_robot_xy.T).min())
-    hit = (d_m < clearance_m) & (d_m < now_m - _APPROACH_TOLERANCE_M)
+    # ... but not by the noise tolerance step after step: below ``floor_m`` nothing passes
+    # (on the real collection1 map a robot squeezing through a pinch crept from 0.231 to
+    # 0.202 m off a wall in seven steps, each within the tolerance, and touched it)
+    hit = (d_m < clearance_m) & ((d_m < now_m - _APPROACH_TOLERANCE_M) | (d_m < floor_m))
     if not hit.any():
         return v_mps
     k = int(np.argmax(hit))  # first sample inside the clearance disc
@@ -66,12 +70,13 @@ def admissible_speed(v_mps: float, omega_radps: float, points_robot_xy: np.ndarr
 
 
 def admissible_command(v_mps: float, omega_radps: float, points_robot_xy: np.ndarray,
-                       clearance_m: float, horizon_s: float, max_omega_radps: float
-                       ) -> tuple[float, float, bool]:
+                       clearance_m: float, horizon_s: float, max_omega_radps: float,
+                       floor_m: float = 0.0) -> tuple[float, float, bool]:
     """(v, omega, blocked): the command slowed along its arc so the robot can stop short of
     the scan; if that leaves under half the speed, the arc of the dynamic window closest to the
     commanded one that allows it (the controller steers back to the path next step); if none
-    does, turn on the spot (blocked = True: the way ahead is narrower than the map says)."""
+    does, turn on the spot (blocked = True: the way ahead is narrower than the map says).
+    ``floor_m``: no arc comes nearer the scan than this (admissible_speed)."""
     if v_mps <= 0.0 or len(points_robot_xy) == 0:
         return v_mps, omega_radps, False
     reach_m = v_mps * horizon_s + clearance_m  # only points the disc can reach matter
@@ -80,7 +85,7 @@ def admissible_command(v_mps: float, omega_radps: float, points_robot_xy: np.nda
         return v_mps, omega_radps, False
     fan = np.linspace(-max_omega_radps, max_omega_radps, _FAN_ARCS)
     for omega in [omega_radps, *fan[np.argsort(np.abs(fan - omega_radps))]]:
-        v_adm = admissible_speed(v_mps, float(omega), near, clearance_m, horizon_s)
+        v_adm = admissible_speed(v_mps, float(omega), near, clearance_m, horizon_s, floor_m)
         if v_adm >= _MIN_SPEED_FRACTION * v_mps:
             return v_adm, float(omega) * v_adm / v_mps, False
     return 0.0, omega_radps, True

@@ -211,3 +211,15 @@ def test_path_budget_and_return_home(tmp_path):
     _, gt = read_tum(tmp_path / "r" / "trajectory_gt.tum")
     end_xy, start_xy = gt[-1, :2], gt[0, :2]
     assert np.hypot(*(end_xy - start_xy)) < 0.6  # back at the start (goal tolerance + SLAM)
+
+
+def test_the_step_cap_scales_with_the_building_unless_set():
+    """No cap set: the larger of min_steps and steps_per_m2 x the free area (a 51 x 58 m plan
+    gets more steps than a small flat); a cap set by the user is kept as it is."""
+    from gnt_slam.config import ExploreConfig
+    from gnt_slam.explore.run import step_cap
+
+    auto = ExploreConfig()
+    assert step_cap(auto, 100.0) == auto.min_steps
+    assert step_cap(auto, 1138.0) == int(np.ceil(auto.steps_per_m2 * 1138.0)) > auto.min_steps
+    assert step_cap(ExploreConfig(max_steps=150), 1138.0) == 150

@@ -63,6 +63,19 @@ def test_near_a_wall_the_robot_may_move_along_or_away_but_not_closer():
     assert omega < 1.2
 
 
+def test_near_a_wall_the_robot_does_not_creep_closer_step_by_step():
+    """Inside the clearance, an arc that comes only a little nearer than now (within the range
+    noise tolerance) passes -- unless it comes below the floor (radius + half the margin):
+    repeated, the small steps would bring the robot into the wall."""
+    x = np.linspace(-1.0, 2.0, 121)
+    wall = np.column_stack([x, np.full_like(x, 0.232)])  # inside the 0.25 clearance already
+    creep = (0.15, 0.12)  # bends 9 mm towards the wall over the horizon: to 0.223 m
+    assert _check(*creep, wall) == (*creep, False)
+    v, omega, blocked = admissible_command(*creep, wall, RADIUS_M, HORIZON_S, OMEGA_MAX,
+                                           floor_m=0.225)
+    assert not blocked and omega < creep[1]  # another arc of the window, no nearer
+
+
 def test_a_lone_spurious_return_does_not_stop_the_robot_but_a_surface_does():
     dust = np.array([[0.3, 0.0]])  # one beam's short return, no neighbour (z_short)
     assert _check(0.5, 0.0, dust) == (0.5, 0.0, False)
