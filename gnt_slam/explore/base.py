@@ -40,9 +40,6 @@ class Decision:
     done: bool = False
     complete: bool = False
     target: str = ""  # human-readable: "gap 12" or "frontier (3.1, 4.0)"
-    # plan with the robot's own clearance, not the planner's margin: the recovery through a
-    # pinch the margin closes (explore.completion)
-    squeeze: bool = False
 
 
 class Strategy(Protocol):

@@ -6,8 +6,10 @@ import numpy as np
 
 from gnt_slam.config import FrontierConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
-from gnt_slam.explore.completion import FAILED, FrontierSearch
+from gnt_slam.explore.completion import FrontierSearch
 from gnt_slam.planning.navigator import NavStatus
+
+_FAILED = (NavStatus.UNREACHABLE, NavStatus.STUCK)
 
 
 class FrontierStrategy:
@@ -26,10 +28,8 @@ class FrontierStrategy:
                                      planning.narrow_passage_margin_m)
 
     def decide(self, ctx: DecisionContext) -> Decision:
-        if (trying := self.search.trying(ctx)) is not None:
-            return trying  # a try through a pinch runs until reached or given up
         self.search.note_status(ctx.nav_status, self.goal_xy)
-        if ctx.nav_status in FAILED:  # the navigator has blacklisted it
+        if ctx.nav_status in _FAILED:  # the navigator has blacklisted it
             self.goal_xy = None
         replan_due = ctx.step - self._last_choice_step >= self._config.reselect_every_steps
         if self.goal_xy is not None and ctx.nav_status != NavStatus.REACHED and not replan_due:
@@ -38,8 +38,6 @@ class FrontierStrategy:
         self._last_choice_step = ctx.step
         if frontier is None:
             self.goal_xy = None
-            if (squeeze := self.search.pinch(ctx.grid)) is not None:  # one more way before the end
-                return squeeze
             return Decision(None, done=True, complete=self.search.complete)
         self.goal_xy = np.asarray(frontier.goal_xy, dtype=float)
         return Decision(self.goal_xy, target="frontier")

@@ -40,7 +40,7 @@ import numpy as np
 from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
 from gnt_slam.explore.chase import Candidate, ChasePolicy
-from gnt_slam.explore.completion import FAILED, FrontierSearch
+from gnt_slam.explore.completion import FrontierSearch
 from gnt_slam.explore.frontier_targets import frontier_gain_m2
 from gnt_slam.explore.hidden import HiddenRegionJudge, SpaceBehind
 from gnt_slam.explore.places import PlaceMemory
@@ -50,6 +50,9 @@ from gnt_slam.planning.frontiers import Frontier
 from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
+
+_FAILED = (NavStatus.UNREACHABLE, NavStatus.STUCK)
+
 
 def gap_viewpoint(
     gap: TrackedGap, robot_xy: np.ndarray, along_m: float, aside_m: float
@@ -200,7 +203,7 @@ class GntStrategy:
         gap = self._anchor(target, gaps)
         if gap is None or not self._needs_chase(target):
             self.chase = Chase()
-        elif ctx.nav_status in FAILED:
+        elif ctx.nav_status in _FAILED:
             self._give_up(gap, "unreachable")
         elif ctx.step - self.chase.start_step > self._timeout_steps:
             self._give_up(gap, "chased too long")
@@ -327,26 +330,21 @@ class GntStrategy:
         if self._frontier_goal is None or self.search is None:
             return
         due = ctx.step - self._frontier_chosen_step >= self.search.config.reselect_every_steps
-        if due or ctx.nav_status in (NavStatus.REACHED, *FAILED):
+        if due or ctx.nav_status in (NavStatus.REACHED, *_FAILED):
             self._frontier_goal = None
 
-    def _finish(self, grid) -> Decision:
+    def _finish(self) -> Decision:
         """No leaf and no frontier left to go to: with the frontier search the map has the
-        last word (no reachable frontier is left, so the run is complete -- or one more try
-        through a pinch comes first, ``explore.completion``); the pure tree is complete when
-        every leaf is primitive."""
+        last word (no reachable frontier is left, so the run is complete); the pure tree is
+        complete when every leaf is primitive."""
         self.leaves_closed_by["unresolved"] = (len(self.tree.non_primitive_leaves())
                                                + len(self.tree.orphans))
         if self.search is not None:  # the map's word: no frontier left, not only blacklisted
-            if (squeeze := self.search.pinch(grid)) is not None:  # ... nor only beyond the margin
-                return squeeze
             return Decision(None, done=True, complete=self.search.complete)
         return Decision(None, done=True, complete=self.tree.is_complete())
 
     def decide(self, ctx: DecisionContext) -> Decision:
         self._update_tree(ctx)  # 1
-        if self.search is not None and (trying := self.search.trying(ctx)):
-            return trying  # a try through a pinch runs until reached or given up
         gaps = {g.id: g for g in ctx.gaps}
         if self.search is not None:
             self.search.note_status(ctx.nav_status, self._frontier_goal)
@@ -369,4 +367,4 @@ class GntStrategy:
             return Decision(self._frontier_goal, target="frontier")
         if self.tree.applies < self.config.warmup_steps:
             return Decision(None, target="waiting for gaps")
-        return self._finish(ctx.grid)
+        return self._finish()

@@ -86,7 +86,6 @@ class Mission:
         self.grid = None
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
-        self._squeezing = False  # the last decision was a try through a pinch
         self._obs = self.sim.reset()
         self.false_closures = FalseClosureInjector(config.sim.faults.events,
                                                    self.sim.fault_rng["closures"])
@@ -208,14 +207,8 @@ class Mission:
                 self.nav.cancel()
                 self._nav_status = NavStatus.IDLE
                 return 0.0, 0.0
-            if decision.squeeze and not self._squeezing:
-                self.nav.cancel()  # a try is a goal of its own, however near the last one
-            self._squeezing = decision.squeeze
             self.nav.set_goal(decision.goal_xy)
-            # a recovery through a pinch plans with the robot's own clearance
-            grid = (self.grid.squeezed(self.config.planning.narrow_passage_margin_m)
-                    if decision.squeeze else self.grid)
-            cmd = self.nav.step(T_map_robot, grid, self.config.sim.dt_s,
+            cmd = self.nav.step(T_map_robot, self.grid, self.config.sim.dt_s,
                                 self._live_scan_points_robot_xy())
             if cmd.blocked:  # the laser's bumper: the way ahead is narrower than the grid
                 self.grid_builder.add_contact(T_map_robot, forward=True)

@@ -121,13 +121,10 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "frontier_fallback_steps": getattr(mission.strategy, "frontier_fallback_steps", 0),
         "gnt_unresolved_leaves": getattr(mission.strategy, "unresolved_leaves", 0),
         "leaves_closed_by": dict(getattr(mission.strategy, "leaves_closed_by", {})),
-        # reachable frontiers left that the navigator gave up on, and frontiers the robot's
-        # body reaches but the planner's margin cuts off ("stuck" when either is > 0 at the end)
+        # reachable frontiers left that the navigator gave up on ("stuck" when > 0 at the
+        # end), and frontiers the robot's body reaches but the planner's margin cuts off
         "frontiers_given_up": getattr(getattr(mission.strategy, "search", None), "given_up", 0),
         "frontiers_cut_off": getattr(getattr(mission.strategy, "search", None), "cut_off", 0),
-        # tries of the robot's own way through such a pinch (explore.completion)
-        "pinches_tried": len(getattr(getattr(mission.strategy, "search", None),
-                                     "pinches_tried", [])),
         "finish_overhead": finish_overhead(exploration_m, to_95),
         "return_home_path_m": round(mission.return_home_path_m, 3),
         "returned_home": mission.returned_home,

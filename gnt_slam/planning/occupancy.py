@@ -169,20 +169,6 @@ class OccupancyGrid:
         """Distance to the nearest occupied cell [m] (0 outside the grid)."""
         return self._lookup(self.clearance_m, points_xy, 0.0)
 
-    def squeezed(self, margin_m: float) -> OccupancyGrid:
-        """This grid with its lethal radius less ``margin_m`` (the planner's narrow-passage
-        margin: the robot's body alone), for the recovery through a pinch the margin closes
-        (explore.completion); one per grid and margin, so the navigator's caches hold."""
-        lethal_m = max(self.lethal_m - margin_m, 0.0)
-        cache = self.__dict__.setdefault("_squeezed", {})
-        if lethal_m not in cache:
-            grid = OccupancyGrid(self.state, self.origin_xy, self.resolution_m, self.inflation_m,
-                                 self.version, lethal_m, self.contact, self.clearance_m,
-                                 self.driven)
-            grid.epoch = self.epoch
-            cache[lethal_m] = grid
-        return cache[lethal_m]
-
     @cached_property
     def open(self) -> np.ndarray:
         """Cells a robot body fits in, unknown cells counted as open: where the robot could go

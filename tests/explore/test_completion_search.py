@@ -1,8 +1,6 @@
 """The completion test: no frontier left is complete; frontiers left that the navigator gave
 up on are not (the run ends stuck), after the blacklist's one more chance."""
 
-from dataclasses import replace
-
 import numpy as np
 
 from gnt_slam.config import FrontierConfig, PlanningConfig
@@ -54,73 +52,26 @@ def _split_room(doorway: bool) -> OccupancyGrid:
     return OccupancyGrid(state, np.zeros(2), 0.1, 0.4, lethal_m=0.35)
 
 
-def test_a_robot_its_planners_margin_cuts_off_from_its_map_is_not_complete():
+def test_frontiers_beyond_the_planners_margin_are_reported_and_a_driven_doorway_is_open():
     """No frontier the planner reaches, but the robot's body reaches the unseen half through a
-    doorway narrower than the planner's margin: not complete (the mission ends stuck); behind
-    a closed wall the same room is complete."""
+    doorway narrower than the planner's margin: the run is complete, with the cut-off frontier
+    reported; behind a closed wall nothing is reported. Had the robot driven through the
+    doorway (its centre's cells), the unseen half is a frontier to go to."""
     robot_xy = np.array([2.5, 3.0])
-    for doorway, complete in ((True, False), (False, True)):
-        grid = _split_room(doorway)
+
+    def search_in(grid):
         field = DistanceField(grid, PlanningConfig(), robot_xy)
         ctx = DecisionContext(step=100, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
                               nav_status=NavStatus.IDLE, path_cost=lambda xy: np.zeros(len(xy)),
-                              dist_field=lambda field=field: field,
-                              is_blacklisted=lambda xy: False)
+                              dist_field=lambda: field, is_blacklisted=lambda xy: False)
         search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
-        assert search.next_frontier(ctx) is None
-        assert search.complete == complete and (search.cut_off > 0) == (not complete)
+        return search, search.next_frontier(ctx)
 
-
-def test_the_robot_tries_its_own_way_through_the_pinch_once():
-    """The narrow doorway of the split room: the search offers a try at a place just beyond it
-    (the recovery), reachable when the grid is planned with the robot's own clearance and not
-    with the planner's margin; the try runs until the navigator reached or gave up its goal,
-    and once tried, that side of the pinch is not offered again."""
-    robot_xy = np.array([2.5, 3.0])
-    grid = _split_room(True)
-    ctx = DecisionContext(step=100, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
-                          nav_status=NavStatus.IDLE, path_cost=lambda xy: np.zeros(len(xy)),
-                          dist_field=lambda: DistanceField(grid, PlanningConfig(), robot_xy),
-                          is_blacklisted=lambda xy: False)
-    search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
-    assert search.next_frontier(ctx) is None and not search.complete
-    squeeze = search.pinch(grid)
-    pinch_xy = squeeze.goal_xy
-    assert squeeze.squeeze and 4.2 < pinch_xy[0] < 5.0 and 2.6 < pinch_xy[1] < 3.5
-    cell = grid.world_to_cell(pinch_xy)[0]
-    assert not np.isfinite(DistanceField(grid, PlanningConfig(), robot_xy).cost[tuple(cell)])
-    body = DistanceField(grid.squeezed(0.1), PlanningConfig(), robot_xy)
-    assert np.isfinite(body.cost[tuple(cell)])
-    assert search.trying(replace(ctx, nav_status=NavStatus.MOVING)).goal_xy is pinch_xy
-    assert search.trying(replace(ctx, nav_status=NavStatus.STUCK)) is None  # given up
-    assert search.next_frontier(ctx) is None and search.pinch(grid) is None  # tried once
-
-
-def test_a_pinch_the_robot_was_stopped_in_during_its_try_no_longer_keeps_the_run_open():
-    """Contact cells across the doorway: drawn before any try (a doorway grazed on the way)
-    they change nothing, the run stays open; drawn during the try (the live scan stopped the
-    robot), the body is not taken to fit there and the split room is complete. Cells the
-    robot drove through stay open whatever the contacts: the unseen half is a frontier."""
-    robot_xy = np.array([2.5, 3.0])
+    for doorway in (True, False):
+        search, frontier = search_in(_split_room(doorway))
+        assert frontier is None and search.complete and (search.cut_off > 0) == doorway
     base = _split_room(True)
-    contact = np.zeros(base.shape, bool)
-    contact[27:34, 39:43] = True
-
-    def ctx_of(grid, status=NavStatus.IDLE):
-        field = DistanceField(grid, PlanningConfig(), robot_xy)
-        return DecisionContext(step=100, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
-                               nav_status=status, path_cost=lambda xy: np.zeros(len(xy)),
-                               dist_field=lambda: field, is_blacklisted=lambda xy: False)
-
-    def grid_with(contact_cells, driven=None):
-        return OccupancyGrid(base.state, base.origin_xy, 0.1, 0.4, lethal_m=0.35,
-                             contact=contact_cells, driven=driven)
-
-    grazed = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
-    assert grazed.next_frontier(ctx_of(grid_with(contact))) is None and not grazed.complete
-    search = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
-    assert search.next_frontier(ctx_of(base)) is None and search.pinch(base) is not None
-    assert search.trying(ctx_of(grid_with(contact), NavStatus.STUCK)) is None  # stopped
-    assert search.next_frontier(ctx_of(grid_with(contact))) is None and search.complete
-    driven = FrontierSearch(FrontierConfig(), 0.5, body_margin_m=0.1)
-    assert driven.next_frontier(ctx_of(grid_with(contact, driven=contact))) is not None
+    driven = np.zeros(base.shape, bool)
+    driven[30, 20:50] = True  # the robot's path through the doorway
+    grid = OccupancyGrid(base.state, base.origin_xy, 0.1, 0.4, lethal_m=0.35, driven=driven)
+    assert search_in(grid)[1] is not None
