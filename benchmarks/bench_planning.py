@@ -13,8 +13,9 @@ import numpy as np
 
 from gnt_slam.config import FrontierConfig, PlanningConfig, RobotConfig
 from gnt_slam.planning.frontiers import find_frontiers
+from gnt_slam.planning.grid_builder import GridBuilder
 from gnt_slam.planning.navigator import Navigator
-from gnt_slam.planning.occupancy import GridBuilder, OccupancyGrid
+from gnt_slam.planning.occupancy import OccupancyGrid
 from gnt_slam.planning.paths import DistanceField, GridGraph, simplify_path
 from gnt_slam.scan import LaserScan
 from gnt_slam.sim.raycast import raycast

@@ -26,8 +26,8 @@ from gnt_slam.explore.recorder import MissionRecorder, Snapshot, StepRecord
 from gnt_slam.gaps.tracker import GapTracker
 from gnt_slam.gaps.visibility import GapDetector
 from gnt_slam.geometry import between, transform_points
+from gnt_slam.planning.grid_builder import GridBuilder
 from gnt_slam.planning.navigator import Navigator, NavStatus
-from gnt_slam.planning.occupancy import GridBuilder
 from gnt_slam.sim import Simulator
 from gnt_slam.slam import make_mapper
 from gnt_slam.world import World

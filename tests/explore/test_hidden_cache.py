@@ -8,7 +8,7 @@ from gnt_slam.config import PlanningConfig
 from gnt_slam.explore import hidden
 from gnt_slam.explore.hidden import HiddenRegionJudge
 from gnt_slam.gaps.types import Side, TrackedGap
-from gnt_slam.planning.occupancy import GridBuilder
+from gnt_slam.planning.grid_builder import GridBuilder
 from tests.planning.conftest import box_segments, make_keyframes
 
 

@@ -13,7 +13,7 @@ import numpy as np
 from gnt_slam.config import PlanningConfig
 from gnt_slam.explore.hidden import far_side, hidden_region, in_shadow, space_behind
 from gnt_slam.gaps.types import Side
-from gnt_slam.planning.occupancy import GridBuilder
+from gnt_slam.planning.grid_builder import GridBuilder
 from tests.planning.conftest import grid_from_state, make_keyframes
 
 WALLS = np.array([

@@ -4,7 +4,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, GridBuilder, OccupancyGrid
+from gnt_slam.planning.grid_builder import GridBuilder
+from gnt_slam.planning.occupancy import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 
 
 def _room_grid(scene, planning_config, poses=((5.0, 5.0, 0.0),), **kw):
@@ -154,7 +155,7 @@ def test_unseen_space_counts_only_where_a_robot_could_get_to():
 
 
 def test_a_bumper_contact_makes_cells_costly_not_walls(scene, planning_config):
-    from gnt_slam.planning.occupancy import GridBuilder
+    from gnt_slam.planning.grid_builder import GridBuilder
     from gnt_slam.planning.paths import cost_factor
 
     class Mapper:
