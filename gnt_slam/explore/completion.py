@@ -20,12 +20,12 @@ Frontier clusters that the robot's body could reach through known free space (ce
 walls by the robot's radius, without the planner's narrow-passage margin) but the planner
 cannot are reported (``cut_off``, ``frontiers_cut_off`` in metrics.json), not a reason to go
 on: they are openings the map draws narrower than the planner's margin, which the robot has
-never driven through. The case that made them count (until 6304386: the run ended ``stuck``) --
+never driven through. The case that made them count (before 14f1c42 the run ended ``stuck``) --
 on g4s_y2 (seed 2) frontier exploration drove into an office through a doorway whose SLAM
 walls then left it narrower than the planner's lethal radius, found no reachable frontier in
 its 307-cell pocket and called a run with half the building unseen complete -- is now met
 where it arises: the cells the robot's centre drove through stay traversable
-(``planning.occupancy``), so the way in is a way out. Trying such pinches with the robot's own
+(``planning.grid_builder``), so the way in is a way out. Trying such pinches with the robot's own
 radius (Nav2's shrunk-inflation recovery) was measured and dropped: on g4s_y2 the robot made
 8-22 tries a run, drove up to twice the path, and two runs touched walls for 40 steps.
 """
