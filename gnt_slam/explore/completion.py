@@ -32,6 +32,8 @@ radius (Nav2's shrunk-inflation recovery) was measured and dropped: on g4s_y2 th
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy import ndimage
 
@@ -53,6 +55,7 @@ class FrontierSearch:
         self.reached_xy: list[np.ndarray] = []
         self.given_up = 0  # reachable frontiers left, all blacklisted, at the last search
         self.cut_off = 0  # frontiers the body could reach, none the planner: last search
+        self.hiding_nothing = 0  # frontiers ``worth`` rejected at the last search
 
     def note_status(self, status: NavStatus, goal_xy: np.ndarray | None) -> None:
         """Call once a step with the navigator's status for the goal that was being driven to."""
@@ -69,11 +72,19 @@ class FrontierSearch:
         usable = self.frontiers(ctx)
         return min(usable, key=lambda f: f.cost) if usable else None
 
-    def frontiers(self, ctx: DecisionContext) -> list[Frontier]:
+    def frontiers(self, ctx: DecisionContext,
+                  worth: Callable[[Frontier], bool] | None = None) -> list[Frontier]:
         """The reachable frontiers, goals moved off reached and blacklisted places (after one
-        more chance for the blacklisted ones when nothing else is left); [] = complete."""
+        more chance for the blacklisted ones when nothing else is left); [] = complete.
+        ``worth``: a frontier it rejects hides nothing a visit could see (GNT's test of what a
+        frontier hides, ``explore.frontier_targets``): it is closed by the map, neither a
+        target nor, blacklisted, a reason to call the run stuck (``hiding_nothing``)."""
         found = find_frontiers(ctx.grid, ctx.dist_field(), self.config)
         frontiers = [r for f in found if (r := f.retarget(self._reached, self.config))]
+        if worth is not None:
+            kept = [f for f in frontiers if worth(f)]
+            self.hiding_nothing = len(frontiers) - len(kept)
+            frontiers = kept
         usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]
         if not usable and frontiers and ctx.forgive_blacklist():
             usable = [r for f in frontiers if (r := f.retarget(ctx.is_blacklisted, self.config))]

@@ -14,6 +14,17 @@ leaf already claims as the space behind its gap. A doorway's frontier is its gap
 business, and the leaf's smaller, shadow-limited measure decides when it is chased; what is
 left to a frontier is space no gap explains, so the policy's utility (gain over path cost)
 and its tour weigh both kinds of target without counting the same space twice.
+
+A frontier is judged as a leaf is (issue 12: filter targets by what they hide, not by their
+size): one whose gain is under the leaves' floor ``gnt.chase.min_hidden_area_m2`` is closed by
+the map -- neither a target nor a reason the run is not complete
+(``FrontierSearch.frontiers(worth=...)``, ``frontiers_hiding_nothing`` in metrics.json). Such
+frontiers are a nook narrower than the robot, unknown slivers beside furniture and ragged
+walls: explore_lite's size test keeps them (a 2 m sliver along a shelf is a big frontier), and
+on aws_bookstore (seed 0) the robot drove 30 of its last 64 m to them for 0.2 % of coverage.
+Measured on the 37 worlds x 3 seeds (GNT): path to 95 % 2,057.8 -> 1,956.0 m in sum, whole
+path 2,672.2 -> 2,446.0 m, GNT/frontier median 0.972 -> 0.927, all 111 runs complete.
+Frontier exploration itself keeps explore_lite's rule: it is the baseline.
 """
 
 from __future__ import annotations

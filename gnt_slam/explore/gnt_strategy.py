@@ -12,8 +12,9 @@ One decision, beside the paper's loop:
    hysteresis), re-planned whenever the tree changes;
 4. the reachable frontiers of the map compete with the leaves as targets
    (``explore.frontier_targets``: space no tracked gap hides, worth the unseen area behind
-   them); with ``gnt.chase.frontiers`` off they are visited only once the tree has nothing to
-   chase. With no leaf and no frontier left, exploration is complete
+   them, and closed by the map, as a leaf is, when that is under the leaves' floor); with
+   ``gnt.chase.frontiers`` off they are visited only once the tree has nothing to chase.
+   With no leaf and no frontier left, exploration is complete
    (``explore.completion``).
 
 With map-aware primitives every open leaf is a candidate, in sight or not. The paper's robot
@@ -268,13 +269,23 @@ class GntStrategy:
         robot's of now."""
         if self.search is None or self.tree.applies < self.config.warmup_steps:
             return []
+        floor_m2 = self.config.chase.min_hidden_area_m2
         if fresh or ctx.step - self._frontier_step >= self.search.config.reselect_every_steps:
-            self._frontiers = [(f, frontier_gain_m2(ctx.grid, f, self._r_max_m, self._claimed))
-                               for f in self.search.frontiers(ctx)]
+            gains_m2: dict[tuple, float] = {}
+
+            def gain_m2(f: Frontier) -> float:  # fixed by the cluster and its window's centre
+                key = (f.label, *f.nearest_xy)
+                if key not in gains_m2:
+                    gains_m2[key] = frontier_gain_m2(ctx.grid, f, self._r_max_m, self._claimed)
+                return gains_m2[key]
+
+            # a frontier is judged as a leaf is: by the unseen space a robot could reach
+            # behind it, and closed by the map when that is under the leaves' floor
+            found = self.search.frontiers(ctx, worth=lambda f: gain_m2(f) >= floor_m2)
+            self._frontiers = [(f, gain_m2(f)) for f in found]
             self._frontier_step = ctx.step
         if not self._frontiers:
             return []
-        floor_m2 = self.config.chase.min_hidden_area_m2
         costs_m = ctx.path_cost(np.array([f.goal_xy for f, _ in self._frontiers]))
         return [Candidate(-(k + 1), f.goal_xy, float(cost_m), max(gain_m2, floor_m2))
                 for k, ((f, gain_m2), cost_m) in enumerate(zip(self._frontiers, costs_m,

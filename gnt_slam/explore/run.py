@@ -122,9 +122,12 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "gnt_unresolved_leaves": getattr(mission.strategy, "unresolved_leaves", 0),
         "leaves_closed_by": dict(getattr(mission.strategy, "leaves_closed_by", {})),
         # reachable frontiers left that the navigator gave up on ("stuck" when > 0 at the
-        # end), and frontiers the robot's body reaches but the planner's margin cuts off
+        # end), frontiers the robot's body reaches but the planner's margin cuts off, and
+        # (GNT) frontiers closed by the map at the last search: they hide no open space
         "frontiers_given_up": getattr(getattr(mission.strategy, "search", None), "given_up", 0),
         "frontiers_cut_off": getattr(getattr(mission.strategy, "search", None), "cut_off", 0),
+        "frontiers_hiding_nothing": getattr(getattr(mission.strategy, "search", None),
+                                            "hiding_nothing", 0),
         "finish_overhead": finish_overhead(exploration_m, to_95),
         "return_home_path_m": round(mission.return_home_path_m, 3),
         "returned_home": mission.returned_home,

@@ -75,3 +75,15 @@ def test_frontiers_beyond_the_planners_margin_are_reported_and_a_driven_doorway_
     driven[30, 20:50] = True  # the robot's path through the doorway
     grid = OccupancyGrid(base.state, base.origin_xy, 0.1, 0.4, lethal_m=0.35, driven=driven)
     assert search_in(grid)[1] is not None
+
+
+def test_a_frontier_that_hides_nothing_is_closed_by_the_map_not_given_up(walled_room):
+    """GNT's test of what a frontier hides (``worth``): a frontier it rejects is neither a
+    target nor, blacklisted, a reason to call the run stuck; without the test the same
+    blacklisted frontier leaves the run incomplete."""
+    grid = walled_room(with_pocket=True)
+    search = FrontierSearch(FrontierConfig(), 0.5)
+    assert search.frontiers(_ctx(grid, blacklisted=True), worth=lambda f: False) == []
+    assert search.hiding_nothing == 1 and search.given_up == 0 and search.complete
+    assert search.frontiers(_ctx(grid, blacklisted=True)) == []
+    assert search.hiding_nothing == 1 and search.given_up == 1 and not search.complete
