@@ -36,7 +36,7 @@ from scipy import ndimage
 
 from gnt_slam.explore.hidden import SpaceBehind, crop_layer
 from gnt_slam.planning.frontiers import Frontier
-from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
+from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS, labels_in
 
 _NEIGHBOURS_RC = np.array([[dr, dc] for dr in (-1, 0, 1) for dc in (-1, 0, 1)])
 
@@ -60,7 +60,7 @@ def frontier_gain_m2(grid, frontier: Frontier, r_max_m: float,
     touched = touched[touched > 0]
     if len(touched) == 0:
         return 0.0
-    gain = np.isin(labels, touched)
+    gain = labels_in(labels, touched)
     for space in claimed:  # the overlap of the two windows
         a, b = np.maximum(lo, space.lo_rc), np.minimum(hi, space.hi_rc)
         if (b > a).all():

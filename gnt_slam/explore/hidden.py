@@ -48,10 +48,11 @@ from scipy import ndimage
 
 from gnt_slam.gaps.types import Side, TrackedGap
 from gnt_slam.planning.grid_changes import BoxFootprint, CellChanges
-from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
+from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS, dilate8, labels_in
 
 N_RAYS = 24
 SPAN_RAD = math.pi / 2
+_FIRST_ROUND_M = 2.0  # in_shadow marches its rays this far first, then doubles
 
 
 @dataclass(frozen=True)
@@ -115,13 +116,13 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     box_hi = np.minimum(np.ceil(np.maximum(a, b) + k + 2).astype(int), labels.shape)
     box = np.s_[box_lo[0]:box_hi[0], box_lo[1]:box_hi[1]]
     free = crop_layer(grid.free, lo + box_lo - 1, lo + box_hi + 1, False)
-    touching = unknown[box] & ndimage.binary_dilation(free, EIGHT_NEIGHBOURS)[1:-1, 1:-1]
+    touching = unknown[box] & dilate8(free)[1:-1, 1:-1]
     cells = np.argwhere(touching) + box_lo
     ab = b - a
     t = np.clip(((cells - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
     near = np.hypot(*(cells - (a + t[:, None] * ab)).T) <= k
     seeds = np.unique(labels[cells[near, 0], cells[near, 1]])
-    mask = np.isin(labels, seeds) if seeds.size else np.zeros(labels.shape, dtype=bool)
+    mask = labels_in(labels, seeds) if seeds.size else np.zeros(labels.shape, dtype=bool)
     return SpaceBehind(lo, mask)
 
 
@@ -175,23 +176,41 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
     dist_m = np.hypot(rel[:, 0], rel[:, 1])
     n_bins = max(8, int(math.ceil(2.0 * math.pi * r_max_m / res)))
     bins = np.floor((np.arctan2(rel[:, 1], rel[:, 0]) + math.pi) / (2.0 * math.pi) * n_bins)
-    bins, inverse = np.unique(bins.astype(np.int64) % n_bins, return_inverse=True)
+    bins = bins.astype(np.int64) % n_bins
+    # the bins the points fall in, in order, and each point's index among them (np.unique's
+    # answer, by a table over the bins instead of a sort)
+    present = np.bincount(bins, minlength=n_bins) > 0
+    inverse = (np.cumsum(present) - 1)[bins]
+    bins = np.flatnonzero(present)
     reach_m = np.zeros(len(bins))
     np.maximum.at(reach_m, inverse, dist_m)
     theta = (bins + 0.5) / n_bins * 2.0 * math.pi - math.pi
-    # each ray's samples, half a cell apart from two cells out to its reach (ragged: one
-    # flat array, ray by ray)
-    counts = np.maximum(np.floor((reach_m - 2.0 * res) / (0.5 * res)).astype(np.int64) + 1, 0)
-    ray = np.repeat(np.arange(len(bins)), counts)
-    radii = 2.0 * res + 0.5 * res * (np.arange(counts.sum())
-                                     - np.repeat(np.cumsum(counts) - counts, counts))
-    row, col, inside = grid.cells_of(from_xy[0] + radii * np.cos(theta)[ray],
-                                     from_xy[1] + radii * np.sin(theta)[ray])
-    wall = np.flatnonzero(inside)
-    wall = wall[grid.occupied[row[wall], col[wall]]]
+    cos_t, sin_t = np.cos(theta), np.sin(theta)
+    # each ray's samples, half a cell apart from two cells out to its reach, marched in
+    # rounds of doubling length over the rays no wall has stopped yet (most stop near the
+    # robot); each round's samples lie in one flat array, ray by ray, outwards
+    step_m = 0.5 * res
+    counts = np.maximum(np.floor((reach_m - 2.0 * res) / step_m).astype(np.int64) + 1, 0)
     first_m = np.full(len(bins), np.inf)
-    rays, first = np.unique(ray[wall], return_index=True)  # samples run outwards per ray
-    first_m[rays] = radii[wall[first]]
+    done = np.zeros(len(bins), dtype=np.int64)  # samples marched per ray
+    active = np.flatnonzero(counts > 0)
+    chunk = max(1, int(round(_FIRST_ROUND_M / step_m)))
+    while active.size:
+        upto = np.minimum(counts[active], done[active] + chunk)
+        n = upto - done[active]
+        ray = np.repeat(active, n)
+        k = np.repeat(done[active] - (np.cumsum(n) - n), n) + np.arange(n.sum())
+        radii = 2.0 * res + step_m * k
+        row, col, inside = grid.cells_of(from_xy[0] + radii * cos_t[ray],
+                                         from_xy[1] + radii * sin_t[ray])
+        wall = np.flatnonzero(inside)
+        wall = wall[grid.occupied[row[wall], col[wall]]]
+        wall_ray = ray[wall]  # a ray's first wall sample is where its run in wall starts
+        first = np.flatnonzero(np.r_[True, wall_ray[1:] != wall_ray[:-1]]) if len(wall) else wall
+        first_m[wall_ray[first]] = radii[wall[first]]
+        done[active] = upto
+        active = active[~np.isfinite(first_m[active]) & (upto < counts[active])]
+        chunk *= 2
     return dist_m > first_m[inverse] + res
 
 

@@ -26,6 +26,30 @@ OCCUPIED = 100
 EIGHT_NEIGHBOURS = np.ones((3, 3), dtype=bool)
 EIGHT_NEIGHBOURS.setflags(write=False)
 _CLOSING_REACH_CELLS = 2  # dilation + erosion by a 3 x 3 structure
+
+
+def dilate8(mask: np.ndarray) -> np.ndarray:
+    """``ndimage.binary_dilation(mask, EIGHT_NEIGHBOURS)`` (outside the array: False) as the OR
+    of the nine shifted copies: the same cells, without the per-call overhead that dominates
+    the small windows of the per-step path."""
+    padded = np.zeros((mask.shape[0] + 2, mask.shape[1] + 2), dtype=bool)
+    padded[1:-1, 1:-1] = mask
+    h, w = mask.shape
+    out = padded[1:-1, 1:-1].copy()
+    for dr in (0, 1, 2):
+        for dc in (0, 1, 2):
+            if dr != 1 or dc != 1:
+                out |= padded[dr:dr + h, dc:dc + w]
+    return out
+
+
+def labels_in(labels: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """``np.isin(labels, ids)`` for the non-negative labels of ``ndimage.label``, by a look-up
+    table over the labels (no sort of the whole window)."""
+    table = np.zeros(int(labels.max(initial=0)) + 1, dtype=bool)
+    ids = np.asarray(ids, dtype=np.int64)
+    table[ids[(ids >= 0) & (ids < len(table))]] = True
+    return table[labels]
 _FULL_SHARE = 0.5  # a window larger than this share of the grid: recompute everything
 
 

@@ -74,3 +74,40 @@ def test_a_gap_hides_the_shadow_of_its_occluder_not_space_out_of_range():
 def test_no_points_are_in_no_shadow():
     grid = grid_from_state(np.full((10, 10), -1, dtype=np.int8))
     assert in_shadow(grid, np.zeros(2), np.zeros((0, 2)), 8.0).shape == (0,)
+
+
+def _in_shadow_by_hand(grid, from_xy, points_xy, r_max_m):
+    """in_shadow's definition, point by point: march the ray of the point's angular bin at
+    half-cell steps from two cells out; shadowed if it meets a wall more than a cell short."""
+    res = grid.resolution_m
+    n_bins = max(8, int(np.ceil(2.0 * np.pi * r_max_m / res)))
+    out = []
+    for p in points_xy:
+        rel = p - from_xy
+        dist = float(np.hypot(*rel))
+        b = int(np.floor((np.arctan2(rel[1], rel[0]) + np.pi) / (2 * np.pi) * n_bins)) % n_bins
+        theta = (b + 0.5) / n_bins * 2 * np.pi - np.pi
+        hit = np.inf
+        n_samples = int(np.floor((dist - 2 * res) / (0.5 * res))) + 1
+        for radius in 2 * res + 0.5 * res * np.arange(max(n_samples, 0)):
+            row, col, inside = grid.cells_of(np.array(from_xy[0] + radius * np.cos(theta)),
+                                             np.array(from_xy[1] + radius * np.sin(theta)))
+            if inside and grid.occupied[row, col]:
+                hit = radius
+                break
+        out.append(dist > hit + res)
+    return np.array(out)
+
+
+def test_in_shadow_marches_far_rays_as_near_ones():
+    """The rays are marched in rounds of doubling length: points out to 14 m, behind walls
+    near and far, are judged as by one march per point."""
+    rng = np.random.default_rng(3)
+    state = np.where(rng.random((150, 150)) < 0.004, 100, 0).astype(np.int8)
+    grid = grid_from_state(state)
+    from_xy = grid.origin_xy + np.array([7.3, 7.1])
+    points = from_xy + rng.uniform(-7.0, 7.0, size=(400, 2))
+    points = np.vstack([points, from_xy + rng.uniform(-10.0, 10.0, size=(100, 2))])
+    expected = _in_shadow_by_hand(grid, from_xy, points, 14.0)
+    assert 0 < expected.sum() < len(expected)
+    np.testing.assert_array_equal(in_shadow(grid, from_xy, points, 14.0), expected)
