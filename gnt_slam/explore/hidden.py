@@ -47,7 +47,7 @@ import numpy as np
 from scipy import ndimage
 
 from gnt_slam.gaps.types import Side, TrackedGap
-from gnt_slam.planning.grid_changes import BoxFootprint, CellChanges
+from gnt_slam.planning.grid_changes import BlockFootprint, CellChanges
 from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS, dilate8, labels_in
 
 N_RAYS = 24
@@ -101,6 +101,13 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     space along the gap's far beam -- the segment from the tangent point to ``far_xy``
     (:func:`far_side`), widened by the lethal radius and two cells (the far beam passes a
     beam spacing beside the tangent point; open cells keep the lethal radius from walls)."""
+    return _space_behind(grid, tangent_xy, far_xy, r_max_m)[0]
+
+
+def _space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: float
+                  ) -> tuple[SpaceBehind, np.ndarray]:
+    """:func:`space_behind`, and the box of grid cells [lo, hi) its seeds were searched in
+    (the far beam's, a cell wider: the free cells read)."""
     res = grid.resolution_m
     n = int(math.ceil(r_max_m / res)) + 1
     t_xy = np.asarray(tangent_xy, float).reshape(2)
@@ -123,7 +130,8 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
     near = np.hypot(*(cells - (a + t[:, None] * ab)).T) <= k
     seeds = np.unique(labels[cells[near, 0], cells[near, 1]])
     mask = labels_in(labels, seeds) if seeds.size else np.zeros(labels.shape, dtype=bool)
-    return SpaceBehind(lo, mask)
+    seed_box_rc = np.array([lo + box_lo - 1, lo + box_hi + 1])  # grid cells [lo, hi)
+    return SpaceBehind(lo, mask), seed_box_rc
 
 
 def far_side(tangent_xy: np.ndarray, from_xy: np.ndarray, r_max_m: float) -> np.ndarray:
@@ -163,7 +171,8 @@ def hidden_region(
                   unseen_mask, behind, shadow)
 
 
-def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) -> np.ndarray:
+def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float,
+              read: list | None = None) -> np.ndarray:
     """Bool (N,): the points a robot at ``from_xy`` cannot see for a wall of the grid: the
     ray to the point meets an occupied cell more than a cell before it. Rays are marched
     (half-cell steps) along angular bins a cell wide at ``r_max``, one ray per bin the points
@@ -203,6 +212,8 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
         radii = 2.0 * res + step_m * k
         row, col, inside = grid.cells_of(from_xy[0] + radii * cos_t[ray],
                                          from_xy[1] + radii * sin_t[ray])
+        if read is not None:
+            read.append(np.column_stack([row, col]))
         wall = np.flatnonzero(inside)
         wall = wall[grid.occupied[row[wall], col[wall]]]
         wall_ray = ray[wall]  # a ray's first wall sample is where its run in wall starts
@@ -216,8 +227,10 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float) 
 
 def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=N_RAYS,
            unseen_mask=None, behind: SpaceBehind | None = None,
-           shadow: bool = True) -> HiddenRegion:
-    """:func:`hidden_region` given the space behind the gap."""
+           shadow: bool = True, read: list | None = None) -> HiddenRegion:
+    """:func:`hidden_region` given the space behind the gap. ``read``: a list the grid cells
+    the answer depends on are appended to ((N, 2) arrays [row, col], beyond the grid too):
+    each ray's samples up to its first wall, and the shadow test's."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
         return NOTHING_HIDDEN
@@ -239,11 +252,14 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
         reachable &= behind.at(cells)
     reachable = reachable.reshape(points.shape[:2])
     known = state != -1
-    region = np.cumsum(state == 100, axis=1) == 0  # each ray up to its first wall sample
+    walls_before = np.cumsum(state == 100, axis=1)
+    region = walls_before == 0  # each ray up to its first wall sample
+    if read is not None:  # ... which is read too
+        read.append(cells[(walls_before - (state == 100)).ravel() == 0])
     if shadow and region.any():  # ... and in the occluder's shadow, seen from the sighting
         dark = np.zeros(region.shape, dtype=bool)
         dark[region] = in_shadow(grid, robot_xy, points[region],
-                                 r_max_m + float(np.hypot(*sight)))
+                                 r_max_m + float(np.hypot(*sight)), read)
         region &= dark
     if not region.any():
         return NOTHING_HIDDEN
@@ -263,19 +279,22 @@ class HiddenRegionJudge:
     robot's new keyframes, so a cached answer for a gap farther than two sensor ranges from the
     robot stays valid: the per-step cost follows the gaps near the robot, not every leaf of
     the tree. Nearer, the answer for the same sweep (a leaf judged from its last sighting:
-    the same tangent point and viewpoint) stays valid while no cell of the window it read
-    (its footprint: the tangent point +- r_max) changed in a later grid
-    (``planning.grid_changes``): exactly the answer a recomputation would give, at the cost
-    of a look-up. On one grid a gap is judged once, from where it was first seen on that grid,
-    and again only when its tangent point moved more than the key's quarter metre (not
-    whenever it crosses a quantisation boundary): what a gap hides changes with the map."""
+    the same tangent point and viewpoint) stays valid while no cell it depends on changed in
+    a later grid (its footprint, :meth:`_footprint`, kept as 8 x 8 lattice blocks,
+    ``planning.grid_changes``): exactly the answer a recomputation would give, at the cost of
+    a look-up. (The footprint was the whole window, the tangent point +- r_max, until
+    cluttered plans showed its cost: on g4s_y2 a new grid re-judged some twenty hidden leaves,
+    each because some cell of its 16 x 16 m window had changed.) On one grid a gap is judged
+    once, from where it was first seen on that grid, and again only when its tangent point
+    moved more than the key's quarter metre (not whenever it crosses a quantisation
+    boundary): what a gap hides changes with the map."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float, shadow: bool = True):
         self.r_max_m = r_max_m
         self.min_hidden_area_m2 = min_hidden_area_m2
         self.shadow = shadow  # only the occluder's shadow counts (in_shadow)
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion, BoxFootprint, tuple,
+        self._cache: dict[tuple, tuple[int, HiddenRegion, BlockFootprint, tuple,
                                        SpaceBehind]] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
@@ -318,21 +337,39 @@ class HiddenRegionJudge:
         if hit is not None:
             version, region, footprint, hit_inputs, behind = hit
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
-            if version == grid.version or far or (
-                    # the same sweep (a leaf judged from its last sighting) over unchanged cells
-                    hit_inputs == inputs and not self._changed(grid, version, footprint)):
+            if version == grid.version or far:
+                self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
+                return region, behind
+            if hit_inputs == inputs and not self._changed(grid, version, footprint):
+                # the same sweep (a leaf judged from its last sighting) over unchanged cells:
+                # the answer a recomputation on this grid gives, and kept as one
+                self._cache[key] = (grid.version, region, footprint, inputs, behind)
                 self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
                 return region, behind
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
-        behind = space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
+        behind, seed_box_rc = _space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
+        read: list[np.ndarray] = []
         region = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
-                        unseen_mask=self._unseen, behind=behind, shadow=self.shadow)
-        self._cache[key] = (grid.version, region,
-                            self._changes.box(behind.lo_rc, behind.hi_rc), inputs, behind)
+                        unseen_mask=self._unseen, behind=behind, shadow=self.shadow, read=read)
+        self._cache[key] = (grid.version, region, self._footprint(behind, seed_box_rc, read),
+                            inputs, behind)
         self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
         return region, behind
 
-    def _changed(self, grid, version: int, footprint: BoxFootprint) -> bool:
+    def _footprint(self, behind: SpaceBehind, seed_box_rc: np.ndarray,
+                   read: list[np.ndarray]) -> BlockFootprint:
+        """The cells an answer (and the space behind the gap it keeps) depends on, as lattice
+        blocks: the cells the sweep read; the space behind and the cells round it (a change
+        inside splits it, one beside it joins it to another component); and the box its
+        seeds were searched in (a new free cell there seeds another component). No change
+        elsewhere in the window changes either."""
+        ring = dilate8(behind.mask)
+        seeds = np.mgrid[seed_box_rc[0, 0]:seed_box_rc[1, 0],
+                         seed_box_rc[0, 1]:seed_box_rc[1, 1]].reshape(2, -1).T
+        return self._changes.blocks(np.vstack([*read, np.argwhere(ring) + behind.lo_rc,
+                                               seeds]))
+
+    def _changed(self, grid, version: int, footprint: BlockFootprint) -> bool:
         """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid
         is not the one ``start_step`` saw)."""
         if self._changes.version != grid.version:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 _LATTICE_TOL = 1e-6  # [cells] an origin this close to the lattice is on it
+BLOCK_CELLS = 8  # side of the lattice blocks a BlockFootprint is precise to [cells]
 
 
 class CellChanges:
@@ -34,6 +35,9 @@ class CellChanges:
         self._resolution_m: float | None = None
         self._first_version = 0  # history before it is unknown: everything changed
         self._version: int | None = None
+        self._blocks_for: int | None = None  # the version _block_changed_at was made for
+        self._block_changed_at = np.zeros((0, 0), dtype=np.int64)
+        self._block_offset = np.zeros(2, dtype=np.int64)  # global block of index (0, 0)
 
     def observe(self, version: int, origin_xy: np.ndarray, resolution_m: float,
                 layers: tuple[np.ndarray, ...], fills: tuple) -> bool:
@@ -85,12 +89,43 @@ class CellChanges:
         return BoxFootprint(np.asarray(lo_rc, np.int64) + self._offset_rc,
                             np.asarray(hi_rc, np.int64) + self._offset_rc)
 
-    def changed_since(self, version: int, footprint: Footprint | BoxFootprint) -> bool:
+    def blocks(self, cells_rc: np.ndarray) -> BlockFootprint:
+        """The lattice blocks holding cells (N, 2) [row, col] of the last observed grid (which
+        may lie beyond it), as a footprint for :meth:`changed_since`: a value that read a few
+        thousand scattered cells is checked by a gather of its few hundred blocks."""
+        blocks = np.floor_divide(np.asarray(cells_rc, np.int64).reshape(-1, 2)
+                                 + self._offset_rc, BLOCK_CELLS)
+        if len(blocks) == 0:
+            return BlockFootprint(blocks)
+        lo = blocks.min(axis=0)
+        marked = np.zeros(tuple(blocks.max(axis=0) - lo + 1), dtype=bool)
+        marked[blocks[:, 0] - lo[0], blocks[:, 1] - lo[1]] = True
+        return BlockFootprint(np.argwhere(marked) + lo)
+
+    def changed_since(self, version: int,
+                      footprint: Footprint | BoxFootprint | BlockFootprint) -> bool:
         """Whether a grid after ``version`` changed any cell of the footprint; cells outside
         the grid never changed (they read their fill throughout)."""
         if self._version is None or version < self._first_version:
             return True
+        if isinstance(footprint, BlockFootprint):
+            return footprint.last_change(*self._blocks()) > version
         return footprint.last_change(self._changed_at, self._offset_rc) > version
+
+    def _blocks(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per lattice block, the last version that changed one of its cells (-1: none), and
+        the global block of index (0, 0); made once per observed version."""
+        if self._blocks_for != self._version:
+            pre = self._offset_rc % BLOCK_CELLS  # the grid's place in its first block
+            h, w = self._changed_at.shape
+            rows, cols = -(-(h + pre[0]) // BLOCK_CELLS), -(-(w + pre[1]) // BLOCK_CELLS)
+            padded = np.full((rows * BLOCK_CELLS, cols * BLOCK_CELLS), -1, dtype=np.int64)
+            padded[pre[0]:pre[0] + h, pre[1]:pre[1] + w] = self._changed_at
+            self._block_changed_at = padded.reshape(rows, BLOCK_CELLS, cols,
+                                                    BLOCK_CELLS).max(axis=(1, 3))
+            self._block_offset = (self._offset_rc - pre) // BLOCK_CELLS
+            self._blocks_for = self._version
+        return self._block_changed_at, self._block_offset
 
 
 class Footprint:
@@ -131,3 +166,19 @@ class BoxFootprint:
         if (hi <= lo).any():
             return -1
         return int(changed_at[lo[0]:hi[0], lo[1]:hi[1]].max())
+
+
+class BlockFootprint:
+    """Global lattice blocks (``BLOCK_CELLS`` square, (N, 2) [row, col]) a value read cells of:
+    precise to a block, and small whatever the number of cells."""
+
+    def __init__(self, blocks_rc: np.ndarray):
+        self.blocks_rc = blocks_rc
+
+    def last_change(self, block_changed_at: np.ndarray, block_offset: np.ndarray) -> int:
+        rc = self.blocks_rc - block_offset
+        h, w = block_changed_at.shape
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < h) & (rc[:, 1] >= 0) & (rc[:, 1] < w)
+        if not inside.any():
+            return -1
+        return int(block_changed_at[rc[inside, 0], rc[inside, 1]].max())

@@ -60,3 +60,47 @@ def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
             sweeps_before_last = len(sweeps)
     # the last 20 steps, more than two sensor ranges down the corridor, sweep nothing
     assert len(sweeps) == sweeps_before_last
+
+
+def test_a_change_away_from_what_a_leaf_hides_keeps_its_answer(monkeypatch):
+    """A seen room with a doorway onto an unseen room; a leaf at the doorway's jamb judged from
+    the robot's place. A wall drawn in the seen room behind the robot, inside the leaf's
+    16 x 16 m window but away from its sweep, its shadow rays and the unseen room, keeps the
+    cached answer (the window was the footprint before); a cell of the unseen room seen keeps
+    nothing. Either way the answer is a fresh sweep's."""
+    state = np.full((100, 100), -1, dtype=np.int8)
+    state[20:60, 20:80] = 100
+    state[21:59, 21:50] = 0  # the seen room, x 2.1-5, y 2.1-5.9
+    state[21:59, 51:79] = -1  # the unseen room, x 5.1-7.9
+    state[35:45, 50] = -1  # its doorway in the wall x = 5.0-5.1, y 3.5-4.5
+    from gnt_slam.planning.occupancy import OccupancyGrid
+
+    def grid(version, edit=None):
+        s = state.copy()
+        if edit is not None:
+            s[edit[0], edit[1]] = edit[2]
+        return OccupancyGrid(s, np.zeros(2), 0.1, 0.3, version=version)
+
+    robot_xy = np.array([4.0, 4.0])
+    gap = _gap(7, (5.05, 4.55), Side.L)  # the upper jamb seen from the room
+    judge = HiddenRegionJudge(8.0, 0.25)
+    sweeps = []
+    sweep = hidden._sweep
+    monkeypatch.setattr(hidden, "_sweep", lambda *a, **kw: sweeps.append(1) or sweep(*a, **kw))
+
+    def judged(g):
+        judge.start_step(g, robot_xy)
+        got = judge.region(g, gap, robot_xy)
+        unseen = g.unseen_reachable(g.open_label_at(robot_xy))
+        fresh = sweep(g, gap.mean_xy, robot_xy, gap.side, 8.0, unseen_mask=unseen,
+                      behind=hidden.space_behind(g, gap.mean_xy, hidden.far_side(
+                          gap.mean_xy, robot_xy, 8.0), 8.0))
+        assert got == fresh
+        return got
+
+    first = judged(grid(1))
+    assert first.unseen_m2 > 1.0 and len(sweeps) == 1
+    judged(grid(2, (25, 23, 100)))  # a post drawn at (2.3, 2.5), behind the robot
+    assert len(sweeps) == 1  # the answer kept
+    judged(grid(3, (np.s_[40:43], np.s_[52:55], 0)))  # a patch of the unseen room seen
+    assert len(sweeps) == 2

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gnt_slam.planning.grid_changes import CellChanges, Footprint
+from gnt_slam.planning.grid_changes import BLOCK_CELLS, CellChanges, Footprint
 
 RES = 0.1
 
@@ -55,6 +55,12 @@ def test_changed_since_equals_a_replay_of_every_version():
             cells = np.column_stack([rng.integers(off[0] - 3, off[0] + state.shape[0] + 3, 5),
                                      rng.integers(off[1] - 3, off[1] + state.shape[1] + 3, 5)])
             footprints.append((v, cells, Footprint(cells)))
+            # the same cells as blocks: every cell of their blocks counts
+            blocks = np.unique(cells // BLOCK_CELLS, axis=0)
+            in_blocks = (blocks[:, None, :] * BLOCK_CELLS + np.stack(np.meshgrid(
+                np.arange(BLOCK_CELLS), np.arange(BLOCK_CELLS), indexing="ij"),
+                -1).reshape(1, -1, 2)).reshape(-1, 2)
+            footprints.append((v, in_blocks, changes.blocks(cells - off)))
             for since, cells, footprint in footprints:
                 replay = any(any((a != b).any() for a, b in
                                  zip(_read(grids[u], cells), _read(grids[u - 1], cells),
