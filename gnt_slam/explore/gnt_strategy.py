@@ -266,8 +266,11 @@ class GntStrategy:
         """The map's reachable frontiers (ids -1, -2, ...) at their goals, worth the unseen
         area behind them (``explore.frontier_targets``). The search runs again when ``fresh``
         or every ``reselect_every_steps`` (explore_lite's planning rate); path costs are the
-        robot's of now."""
-        if self.search is None or self.tree.applies < self.config.warmup_steps:
+        robot's of now. They compete from the first decision: the tree's warm-up
+        (``gnt.warmup_steps``, the tracker's confirmation) holds back its completion test, not
+        the choice (withheld, the first choice was among the leaves alone, and kept by the
+        hysteresis: on generated_5009 seed 0 that cost 8.4 against 5.6 m to 95 %)."""
+        if self.search is None:
             return []
         floor_m2 = self.config.chase.min_hidden_area_m2
         if fresh or ctx.step - self._frontier_step >= self.search.config.reselect_every_steps:

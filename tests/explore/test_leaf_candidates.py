@@ -4,7 +4,7 @@ sighting: a leaf hidden under a merged gap is reached on the map, not through th
 
 import numpy as np
 
-from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
+from gnt_slam.config import GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import DecisionContext
 from gnt_slam.explore.gnt_strategy import GntStrategy, gap_viewpoint
 from gnt_slam.planning.navigator import NavStatus
@@ -30,7 +30,8 @@ def _shift(gaps):
 
 def test_leaves_under_a_merged_gap_are_candidates_at_their_last_sighting():
     planning = PlanningConfig()
-    strategy = GntStrategy(GntConfig(), GapConfig(), planning, 0.2, FrontierConfig())
+    # the pure tree (no frontier search): the map here is all unseen, with no field to search
+    strategy = GntStrategy(GntConfig(), GapConfig(), planning, 0.2)
     tracker = ScriptedTracker(list("LRL"))
     strategy.tree.apply(0, [], [])
     first = _shift(tracker.gaps())
