@@ -213,7 +213,7 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float,
         row, col, inside = grid.cells_of(from_xy[0] + radii * cos_t[ray],
                                          from_xy[1] + radii * sin_t[ray])
         if read is not None:
-            read.append(np.column_stack([row, col]))
+            read.append((row, col))
         wall = np.flatnonzero(inside)
         wall = wall[grid.occupied[row[wall], col[wall]]]
         wall_ray = ray[wall]  # a ray's first wall sample is where its run in wall starts
@@ -229,8 +229,8 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
            unseen_mask=None, behind: SpaceBehind | None = None,
            shadow: bool = True, read: list | None = None) -> HiddenRegion:
     """:func:`hidden_region` given the space behind the gap. ``read``: a list the grid cells
-    the answer depends on are appended to ((N, 2) arrays [row, col], beyond the grid too):
-    each ray's samples up to its first wall, and the shadow test's."""
+    the answer depends on are appended to ((rows, cols) arrays, beyond the grid too): each
+    ray's samples up to its first wall, and the shadow test's."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
         return NOTHING_HIDDEN
@@ -255,7 +255,8 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
     walls_before = np.cumsum(state == 100, axis=1)
     region = walls_before == 0  # each ray up to its first wall sample
     if read is not None:  # ... which is read too
-        read.append(cells[(walls_before - (state == 100)).ravel() == 0])
+        upto = cells[(walls_before - (state == 100)).ravel() == 0]
+        read.append((upto[:, 0], upto[:, 1]))
     if shadow and region.any():  # ... and in the occluder's shadow, seen from the sighting
         dark = np.zeros(region.shape, dtype=bool)
         dark[region] = in_shadow(grid, robot_xy, points[region],
@@ -348,7 +349,7 @@ class HiddenRegionJudge:
                 return region, behind
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
         behind, seed_box_rc = _space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
-        read: list[np.ndarray] = []
+        read: list[tuple[np.ndarray, np.ndarray]] = []
         region = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
                         unseen_mask=self._unseen, behind=behind, shadow=self.shadow, read=read)
         self._cache[key] = (grid.version, region, self._footprint(behind, seed_box_rc, read),
@@ -357,17 +358,15 @@ class HiddenRegionJudge:
         return region, behind
 
     def _footprint(self, behind: SpaceBehind, seed_box_rc: np.ndarray,
-                   read: list[np.ndarray]) -> BlockFootprint:
+                   read: list[tuple[np.ndarray, np.ndarray]]) -> BlockFootprint:
         """The cells an answer (and the space behind the gap it keeps) depends on, as lattice
         blocks: the cells the sweep read; the space behind and the cells round it (a change
         inside splits it, one beside it joins it to another component); and the box its
         seeds were searched in (a new free cell there seeds another component). No change
         elsewhere in the window changes either."""
-        ring = dilate8(behind.mask)
-        seeds = np.mgrid[seed_box_rc[0, 0]:seed_box_rc[1, 0],
-                         seed_box_rc[0, 1]:seed_box_rc[1, 1]].reshape(2, -1).T
-        return self._changes.blocks(np.vstack([*read, np.argwhere(ring) + behind.lo_rc,
-                                               seeds]))
+        box = np.ones(tuple(seed_box_rc[1] - seed_box_rc[0]), dtype=bool)
+        return self._changes.blocks(read, [(behind.lo_rc, dilate8(behind.mask)),
+                                           (seed_box_rc[0], box)])
 
     def _changed(self, grid, version: int, footprint: BlockFootprint) -> bool:
         """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid

@@ -89,18 +89,35 @@ class CellChanges:
         return BoxFootprint(np.asarray(lo_rc, np.int64) + self._offset_rc,
                             np.asarray(hi_rc, np.int64) + self._offset_rc)
 
-    def blocks(self, cells_rc: np.ndarray) -> BlockFootprint:
-        """The lattice blocks holding cells (N, 2) [row, col] of the last observed grid (which
-        may lie beyond it), as a footprint for :meth:`changed_since`: a value that read a few
-        thousand scattered cells is checked by a gather of its few hundred blocks."""
-        blocks = np.floor_divide(np.asarray(cells_rc, np.int64).reshape(-1, 2)
-                                 + self._offset_rc, BLOCK_CELLS)
-        if len(blocks) == 0:
-            return BlockFootprint(blocks)
-        lo = blocks.min(axis=0)
-        marked = np.zeros(tuple(blocks.max(axis=0) - lo + 1), dtype=bool)
-        marked[blocks[:, 0] - lo[0], blocks[:, 1] - lo[1]] = True
-        return BlockFootprint(np.argwhere(marked) + lo)
+    def blocks(self, cells=(), windows=()) -> BlockFootprint:
+        """The lattice blocks holding cells of the last observed grid (which may lie beyond
+        it), as a footprint for :meth:`changed_since`: a value that read thousands of scattered
+        cells is checked by a gather of its few hundred blocks. ``cells``: (rows, cols) pairs
+        of int arrays; ``windows``: (lo_rc, bool mask) pairs, the mask's cells of the window
+        [lo, lo + shape)."""
+        rows, cols = [], []
+        for r, c in cells:
+            rows.append(np.floor_divide(np.ravel(r) + self._offset_rc[0], BLOCK_CELLS))
+            cols.append(np.floor_divide(np.ravel(c) + self._offset_rc[1], BLOCK_CELLS))
+        for lo_rc, mask in windows:
+            lo = np.asarray(lo_rc, np.int64) + self._offset_rc
+            pre = lo % BLOCK_CELLS  # the window's place in its first block
+            h, w = mask.shape
+            n_r, n_c = -(-(h + pre[0]) // BLOCK_CELLS), -(-(w + pre[1]) // BLOCK_CELLS)
+            padded = np.zeros((n_r * BLOCK_CELLS, n_c * BLOCK_CELLS), dtype=bool)
+            padded[pre[0]:pre[0] + h, pre[1]:pre[1] + w] = mask
+            r, c = np.nonzero(padded.reshape(n_r, BLOCK_CELLS, n_c, BLOCK_CELLS).any(axis=(1, 3)))
+            first = (lo - pre) // BLOCK_CELLS
+            rows.append(r + first[0])
+            cols.append(c + first[1])
+        rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+        cols = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+        if len(rows) == 0:
+            return BlockFootprint(np.zeros((0, 2), np.int64))
+        lo_r, lo_c = int(rows.min()), int(cols.min())
+        marked = np.zeros((int(rows.max()) - lo_r + 1, int(cols.max()) - lo_c + 1), dtype=bool)
+        marked[rows - lo_r, cols - lo_c] = True
+        return BlockFootprint(np.argwhere(marked) + np.array([lo_r, lo_c]))
 
     def changed_since(self, version: int,
                       footprint: Footprint | BoxFootprint | BlockFootprint) -> bool:

@@ -60,7 +60,14 @@ def test_changed_since_equals_a_replay_of_every_version():
             in_blocks = (blocks[:, None, :] * BLOCK_CELLS + np.stack(np.meshgrid(
                 np.arange(BLOCK_CELLS), np.arange(BLOCK_CELLS), indexing="ij"),
                 -1).reshape(1, -1, 2)).reshape(-1, 2)
-            footprints.append((v, in_blocks, changes.blocks(cells - off)))
+            local = cells - off
+            footprints.append((v, in_blocks, changes.blocks([(local[:, 0], local[:, 1])])))
+            # ... and given as a window's mask: the same blocks
+            lo = local.min(axis=0)
+            window = np.zeros(tuple(local.max(axis=0) - lo + 1), dtype=bool)
+            window[local[:, 0] - lo[0], local[:, 1] - lo[1]] = True
+            as_window = changes.blocks(windows=[(lo, window)])
+            np.testing.assert_array_equal(as_window.blocks_rc, footprints[-1][2].blocks_rc)
             for since, cells, footprint in footprints:
                 replay = any(any((a != b).any() for a, b in
                                  zip(_read(grids[u], cells), _read(grids[u - 1], cells),
