@@ -61,7 +61,10 @@ def test_harsh_preset_on_office_keeps_running_and_counts_its_faults():
     config.sim.faults = fault_preset("harsh")
     ev = config.sim.faults.events
     ev.kidnap_at_step, ev.false_closures = 120, 1
-    ev.false_closure_first_keyframe, ev.false_closure_span_keyframes = 32, 1
+    # a keyframe the first 200 steps reach (26 keyframes at 44eebef), 15 after the one it
+    # joins
+    ev.false_closure_first_keyframe, ev.false_closure_span_keyframes = 20, 1
+    ev.false_closure_min_separation = 15
     mission, metrics = run(config, "office", 200)
     assert metrics["steps"] == 200 and metrics["faults"] == "harsh"
     assert math.isfinite(metrics["ate_rmse_m"]) and metrics["ate_rmse_m"] < 2.0
