@@ -290,7 +290,7 @@ class GntStrategy:
         if not self._frontiers:
             return []
         costs_m = ctx.path_cost(np.array([f.goal_xy for f, _ in self._frontiers]))
-        return [Candidate(-(k + 1), f.goal_xy, float(cost_m), max(gain_m2, floor_m2))
+        return [Candidate(-(k + 1), f.goal_xy, float(cost_m), gain_m2)  # >= the floor
                 for k, ((f, gain_m2), cost_m) in enumerate(zip(self._frontiers, costs_m,
                                                                strict=True))]
 
