@@ -83,12 +83,6 @@ class CellChanges:
         """The last grid version observed (None before the first)."""
         return self._version
 
-    def box(self, lo_rc: np.ndarray, hi_rc: np.ndarray) -> BoxFootprint:
-        """The cells [lo, hi) (row, col) of the last observed grid, which may reach beyond
-        it, as a footprint for :meth:`changed_since`: a window a value read whole."""
-        return BoxFootprint(np.asarray(lo_rc, np.int64) + self._offset_rc,
-                            np.asarray(hi_rc, np.int64) + self._offset_rc)
-
     def blocks(self, cells=(), windows=()) -> BlockFootprint:
         """The lattice blocks holding cells of the last observed grid (which may lie beyond
         it), as a footprint for :meth:`changed_since`: a value that read thousands of scattered
@@ -100,14 +94,9 @@ class CellChanges:
             rows.append(np.floor_divide(np.ravel(r) + self._offset_rc[0], BLOCK_CELLS))
             cols.append(np.floor_divide(np.ravel(c) + self._offset_rc[1], BLOCK_CELLS))
         for lo_rc, mask in windows:
-            lo = np.asarray(lo_rc, np.int64) + self._offset_rc
-            pre = lo % BLOCK_CELLS  # the window's place in its first block
-            h, w = mask.shape
-            n_r, n_c = -(-(h + pre[0]) // BLOCK_CELLS), -(-(w + pre[1]) // BLOCK_CELLS)
-            padded = np.zeros((n_r * BLOCK_CELLS, n_c * BLOCK_CELLS), dtype=bool)
-            padded[pre[0]:pre[0] + h, pre[1]:pre[1] + w] = mask
-            r, c = np.nonzero(padded.reshape(n_r, BLOCK_CELLS, n_c, BLOCK_CELLS).any(axis=(1, 3)))
-            first = (lo - pre) // BLOCK_CELLS
+            touched, first = _by_block(mask, np.asarray(lo_rc, np.int64) + self._offset_rc,
+                                       False, np.any)
+            r, c = np.nonzero(touched)
             rows.append(r + first[0])
             cols.append(c + first[1])
         rows = np.concatenate(rows) if rows else np.zeros(0, np.int64)
@@ -120,7 +109,7 @@ class CellChanges:
         return BlockFootprint(np.argwhere(marked) + np.array([lo_r, lo_c]))
 
     def changed_since(self, version: int,
-                      footprint: Footprint | BoxFootprint | BlockFootprint) -> bool:
+                      footprint: Footprint | BlockFootprint) -> bool:
         """Whether a grid after ``version`` changed any cell of the footprint; cells outside
         the grid never changed (they read their fill throughout)."""
         if self._version is None or version < self._first_version:
@@ -133,16 +122,23 @@ class CellChanges:
         """Per lattice block, the last version that changed one of its cells (-1: none), and
         the global block of index (0, 0); made once per observed version."""
         if self._blocks_for != self._version:
-            pre = self._offset_rc % BLOCK_CELLS  # the grid's place in its first block
-            h, w = self._changed_at.shape
-            rows, cols = -(-(h + pre[0]) // BLOCK_CELLS), -(-(w + pre[1]) // BLOCK_CELLS)
-            padded = np.full((rows * BLOCK_CELLS, cols * BLOCK_CELLS), -1, dtype=np.int64)
-            padded[pre[0]:pre[0] + h, pre[1]:pre[1] + w] = self._changed_at
-            self._block_changed_at = padded.reshape(rows, BLOCK_CELLS, cols,
-                                                    BLOCK_CELLS).max(axis=(1, 3))
-            self._block_offset = (self._offset_rc - pre) // BLOCK_CELLS
+            self._block_changed_at, self._block_offset = _by_block(
+                self._changed_at, self._offset_rc, -1, np.max)
             self._blocks_for = self._version
         return self._block_changed_at, self._block_offset
+
+
+def _by_block(array: np.ndarray, lo_global_rc: np.ndarray, fill, reduce):
+    """``reduce`` (np.any, np.max) of an array whose index (0, 0) is global cell
+    ``lo_global_rc`` over each lattice block it overlaps (cells beyond it read ``fill``), and
+    the global block of the result's index (0, 0)."""
+    pre = lo_global_rc % BLOCK_CELLS  # the array's place in its first block
+    h, w = array.shape
+    n_r, n_c = -(-(h + pre[0]) // BLOCK_CELLS), -(-(w + pre[1]) // BLOCK_CELLS)
+    padded = np.full((n_r * BLOCK_CELLS, n_c * BLOCK_CELLS), fill, dtype=array.dtype)
+    padded[pre[0]:pre[0] + h, pre[1]:pre[1] + w] = array
+    reduced = reduce(padded.reshape(n_r, BLOCK_CELLS, n_c, BLOCK_CELLS), axis=(1, 3))
+    return reduced, (lo_global_rc - pre) // BLOCK_CELLS
 
 
 class Footprint:
@@ -168,21 +164,6 @@ class Footprint:
         """The last version that changed one of the cells (-1: none in the grid)."""
         flat = self.flat(offset_rc, changed_at.shape)
         return int(changed_at.ravel()[flat].max()) if flat.size else -1
-
-
-class BoxFootprint:
-    """A rectangle of global lattice cells [lo, hi): two corners, whatever its size."""
-
-    def __init__(self, lo_global_rc: np.ndarray, hi_global_rc: np.ndarray):
-        self.lo_global_rc = lo_global_rc
-        self.hi_global_rc = hi_global_rc
-
-    def last_change(self, changed_at: np.ndarray, offset_rc: np.ndarray) -> int:
-        lo = np.maximum(self.lo_global_rc - offset_rc, 0)
-        hi = np.minimum(self.hi_global_rc - offset_rc, changed_at.shape)
-        if (hi <= lo).any():
-            return -1
-        return int(changed_at[lo[0]:hi[0], lo[1]:hi[1]].max())
 
 
 class BlockFootprint:
