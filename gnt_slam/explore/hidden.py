@@ -225,15 +225,36 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float,
     return dist_m > first_m[inverse] + res
 
 
+@dataclass(frozen=True)
+class SweptSamples:
+    """What a sweep found that does not depend on the space behind the gap: the area of its
+    region the map has seen, and its unknown samples (map frame, (M, 2); in lattice cells, so
+    they stay where they are when the grid grows) with the area each stands for [m^2]."""
+
+    seen_m2: float
+    points_xy: np.ndarray
+    area_m2: np.ndarray
+
+
 def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=N_RAYS,
            unseen_mask=None, behind: SpaceBehind | None = None,
            shadow: bool = True, read: list | None = None) -> HiddenRegion:
     """:func:`hidden_region` given the space behind the gap. ``read``: a list the grid cells
-    the answer depends on are appended to ((rows, cols) arrays, beyond the grid too): each
-    ray's samples up to its first wall, and the shadow test's."""
+    the answer depends on, but for the space behind and the unseen mask, are appended to
+    ((rows, cols) arrays, beyond the grid too): each ray's samples up to its first wall, and
+    the shadow test's."""
+    samples = _sweep_samples(grid, tangent_xy, robot_xy, side, r_max_m, span_rad, n_rays,
+                             shadow, read)
+    return _region(grid, samples, unseen_mask, behind)
+
+
+def _sweep_samples(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD,
+                   n_rays=N_RAYS, shadow: bool = True, read: list | None = None
+                   ) -> SweptSamples | None:
+    """The sweep of :func:`_sweep` up to what the space behind decides (None: no region)."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
-        return NOTHING_HIDDEN
+        return None
     turn = 1.0 if side == Side.L else -1.0
     angles = math.atan2(sight[1], sight[0]) + turn * span_rad * np.linspace(0.0, 1.0, n_rays)
     step_m = 0.5 * grid.resolution_m
@@ -245,12 +266,6 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
     state = np.full(len(cells), -1, dtype=np.int8)  # outside the grid: unknown
     state[inside] = grid.state[cells[inside, 0], cells[inside, 1]]
     state = state.reshape(points.shape[:2])
-    reachable = np.ones(len(cells), dtype=bool)  # beyond the grid: unknown, open as far as known
-    if unseen_mask is not None:
-        reachable[inside] = unseen_mask[cells[inside, 0], cells[inside, 1]]
-    if behind is not None:
-        reachable &= behind.at(cells)
-    reachable = reachable.reshape(points.shape[:2])
     known = state != -1
     walls_before = np.cumsum(state == 100, axis=1)
     region = walls_before == 0  # each ray up to its first wall sample
@@ -263,14 +278,45 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
                                  r_max_m + float(np.hypot(*sight)), read)
         region &= dark
     if not region.any():
-        return NOTHING_HIDDEN
+        return None
     d_theta = span_rad / max(n_rays - 1, 1)
     area_m2 = radii[None, :] * d_theta * step_m * np.ones_like(state, dtype=float)
-    unseen_m2 = float(area_m2[region & ~known & reachable].sum())
-    seen_m2 = float(area_m2[region & known].sum())
-    if seen_m2 + unseen_m2 <= 0.0:
+    unknown = (region & ~known).ravel()
+    return SweptSamples(float(area_m2[region & known].sum()), points.reshape(-1, 2)[unknown],
+                        area_m2.ravel()[unknown])
+
+
+def _region(grid, samples: SweptSamples | None, unseen_mask=None,
+            behind: SpaceBehind | None = None) -> HiddenRegion:
+    """The hidden region of a sweep's samples: its unknown samples count as unseen area where
+    the robot can reach them (``unseen_mask``; beyond the grid: unknown, open as far as known)
+    behind the gap (``behind``)."""
+    if samples is None:
         return NOTHING_HIDDEN
-    return HiddenRegion(seen_m2 / (seen_m2 + unseen_m2), unseen_m2)
+    cells = grid.world_to_cell(samples.points_xy)
+    reachable = np.ones(len(cells), dtype=bool)
+    if unseen_mask is not None:
+        inside = grid.in_bounds(cells)
+        reachable[inside] = unseen_mask[cells[inside, 0], cells[inside, 1]]
+    if behind is not None:
+        reachable &= behind.at(cells)
+    unseen_m2 = float(samples.area_m2[reachable].sum())
+    if samples.seen_m2 + unseen_m2 <= 0.0:
+        return NOTHING_HIDDEN
+    return HiddenRegion(samples.seen_m2 / (samples.seen_m2 + unseen_m2), unseen_m2)
+
+
+@dataclass
+class _Judged:
+    """A cached answer, the inputs of its sweep, and what it depends on."""
+
+    version: int  # the grid it holds for
+    region: HiddenRegion
+    inputs: tuple  # tangent point and viewpoint of the sweep
+    samples: SweptSamples | None
+    swept: BlockFootprint  # the cells the sweep read
+    behind: SpaceBehind
+    around: BlockFootprint  # the cells the space behind depends on
 
 
 class HiddenRegionJudge:
@@ -281,11 +327,15 @@ class HiddenRegionJudge:
     robot stays valid: the per-step cost follows the gaps near the robot, not every leaf of
     the tree. Nearer, the answer for the same sweep (a leaf judged from its last sighting:
     the same tangent point and viewpoint) stays valid while no cell it depends on changed in
-    a later grid (its footprint, :meth:`_footprint`, kept as 8 x 8 lattice blocks,
-    ``planning.grid_changes``): exactly the answer a recomputation would give, at the cost of
-    a look-up. (The footprint was the whole window, the tangent point +- r_max, until
-    cluttered plans showed its cost: on g4s_y2 a new grid re-judged some twenty hidden leaves,
-    each because some cell of its 16 x 16 m window had changed.) On one grid a gap is judged
+    a later grid (its footprints, kept as 8 x 8 lattice blocks, ``planning.grid_changes``):
+    exactly the answer a recomputation would give, at the cost of a look-up. The footprint
+    is in two parts, the cells the sweep read (:meth:`_swept`) and those the space behind the
+    gap depends on (:meth:`_around`): the space behind is a component of the unknown, whose
+    edge moves wherever the robot looks, so when only the second part changed the space
+    behind is found again and the sweep's unknown samples weighed against it, without a new
+    sweep. (The footprint was the whole window, the tangent point +- r_max, until cluttered
+    plans showed its cost: on g4s_y2 a new grid re-judged some twenty hidden leaves, each
+    because some cell of its 16 x 16 m window had changed.) On one grid a gap is judged
     once, from where it was first seen on that grid, and again only when its tangent point
     moved more than the key's quarter metre (not whenever it crosses a quantisation
     boundary): what a gap hides changes with the map."""
@@ -295,12 +345,11 @@ class HiddenRegionJudge:
         self.min_hidden_area_m2 = min_hidden_area_m2
         self.shadow = shadow  # only the occluder's shadow counts (in_shadow)
         self._epoch = None
-        self._cache: dict[tuple, tuple[int, HiddenRegion, BlockFootprint, tuple,
-                                       SpaceBehind]] = {}
+        self._cache: dict[tuple, _Judged] = {}
         self._robot_xy = np.zeros(2)
         self._changes = CellChanges()
         # per gap: the grid version it was last judged on, its tangent point then, the answer
-        self._latest: dict[int, tuple[int, np.ndarray, HiddenRegion, SpaceBehind]] = {}
+        self._latest: dict[int, tuple[int, np.ndarray, _Judged]] = {}
 
     def start_step(self, grid, robot_xy: np.ndarray) -> None:
         """Call once a step with the current grid and robot position."""
@@ -314,14 +363,13 @@ class HiddenRegionJudge:
                               (grid.state, grid.open, self._unseen), (-1, True, True))
 
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
-        return self._judged(grid, gap, from_xy)[0]
+        return self._judged(grid, gap, from_xy).region
 
     def space(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> SpaceBehind:
         """The unknown space behind the gap (:func:`space_behind`) its region was judged on."""
-        return self._judged(grid, gap, from_xy)[1]
+        return self._judged(grid, gap, from_xy).behind
 
-    def _judged(self, grid, gap: TrackedGap, from_xy: np.ndarray
-                ) -> tuple[HiddenRegion, SpaceBehind]:
+    def _judged(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> _Judged:
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
         # the key is quantised (half a grid cell for the gap, a quarter metre for the robot)
         q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
@@ -332,41 +380,49 @@ class HiddenRegionJudge:
             # judged on this grid already: what the gap hides changes with the map (the
             # robot's few decimetres between two keyframes move the shadow's edge, not
             # what lies in it)
-            return latest[2], latest[3]
+            return latest[2]
         hit = self._cache.get(key)
         inputs = (*gap.mean_xy, *from_xy[:2])
+        judged = None
         if hit is not None:
-            version, region, footprint, hit_inputs, behind = hit
             far = float(np.hypot(*(gap.mean_xy - self._robot_xy))) > 2.0 * self.r_max_m
-            if version == grid.version or far:
-                self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
-                return region, behind
-            if hit_inputs == inputs and not self._changed(grid, version, footprint):
-                # the same sweep (a leaf judged from its last sighting) over unchanged cells:
+            if hit.version == grid.version or far:
+                judged = hit
+            elif hit.inputs == inputs and not self._changed(grid, hit.version, hit.swept):
+                # the same sweep (a leaf judged from its last sighting) over unchanged cells
+                judged = hit
+                if self._changed(grid, hit.version, hit.around):
+                    # ... but the unknown behind the gap changed: weigh the same samples
+                    behind, seed_box_rc = self._space_behind(grid, gap, from_xy)
+                    judged = _Judged(grid.version, _region(grid, hit.samples, self._unseen, behind),
+                                     inputs, hit.samples, hit.swept, behind,
+                                     self._around(behind, seed_box_rc))
                 # the answer a recomputation on this grid gives, and kept as one
-                self._cache[key] = (grid.version, region, footprint, inputs, behind)
-                self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
-                return region, behind
-        far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
-        behind, seed_box_rc = _space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
-        read: list[tuple[np.ndarray, np.ndarray]] = []
-        region = _sweep(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
-                        unseen_mask=self._unseen, behind=behind, shadow=self.shadow, read=read)
-        self._cache[key] = (grid.version, region, self._footprint(behind, seed_box_rc, read),
-                            inputs, behind)
-        self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), region, behind)
-        return region, behind
+                judged.version = grid.version
+        if judged is None:
+            behind, seed_box_rc = self._space_behind(grid, gap, from_xy)
+            read: list[tuple[np.ndarray, np.ndarray]] = []
+            samples = _sweep_samples(grid, gap.mean_xy, from_xy, gap.side, self.r_max_m,
+                                     shadow=self.shadow, read=read)
+            judged = _Judged(grid.version, _region(grid, samples, self._unseen, behind), inputs,
+                             samples, self._changes.blocks(read), behind,
+                             self._around(behind, seed_box_rc))
+        self._cache[key] = judged
+        self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), judged)
+        return judged
 
-    def _footprint(self, behind: SpaceBehind, seed_box_rc: np.ndarray,
-                   read: list[tuple[np.ndarray, np.ndarray]]) -> BlockFootprint:
-        """The cells an answer (and the space behind the gap it keeps) depends on, as lattice
-        blocks: the cells the sweep read; the space behind and the cells round it (a change
-        inside splits it, one beside it joins it to another component); and the box its
-        seeds were searched in (a new free cell there seeds another component). No change
-        elsewhere in the window changes either."""
+    def _space_behind(self, grid, gap: TrackedGap, from_xy: np.ndarray):
+        far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
+        return _space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
+
+    def _around(self, behind: SpaceBehind, seed_box_rc: np.ndarray) -> BlockFootprint:
+        """The cells the space behind the gap depends on, as lattice blocks: the space itself
+        and the cells round it (a change inside splits it, one beside it joins it to another
+        component), and the box its seeds were searched in (a new free cell there seeds
+        another component). No change elsewhere in the window changes it."""
         box = np.ones(tuple(seed_box_rc[1] - seed_box_rc[0]), dtype=bool)
-        return self._changes.blocks(read, [(behind.lo_rc, dilate8(behind.mask)),
-                                           (seed_box_rc[0], box)])
+        return self._changes.blocks(windows=[(behind.lo_rc, dilate8(behind.mask)),
+                                             (seed_box_rc[0], box)])
 
     def _changed(self, grid, version: int, footprint: BlockFootprint) -> bool:
         """A grid after ``version`` changed a cell of the footprint (True if unsure: the grid

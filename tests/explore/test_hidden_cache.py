@@ -16,6 +16,24 @@ def _gap(i, xy, side):
     return TrackedGap(i, np.asarray(xy, float), np.eye(2) * 0.01, side, 0.0)
 
 
+_SWEEP_SAMPLES = hidden._sweep_samples
+
+
+def _fresh(grid, gap, from_xy, unseen):
+    """A fresh sweep of the grid (not counted by the tests' sweep counter)."""
+    behind = hidden.space_behind(grid, gap.mean_xy, hidden.far_side(gap.mean_xy, from_xy, 8.0),
+                                 8.0)
+    return hidden._region(grid, _SWEEP_SAMPLES(grid, gap.mean_xy, from_xy, gap.side, 8.0), unseen,
+                          behind)
+
+
+def _count_sweeps(monkeypatch) -> list:
+    sweeps = []
+    monkeypatch.setattr(hidden, "_sweep_samples",
+                        lambda *a, **kw: sweeps.append(1) or _SWEEP_SAMPLES(*a, **kw))
+    return sweeps
+
+
 def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
     """A robot drives through two rooms joined by a doorway, then down a long corridor; the
     grid gains a keyframe per step. Gaps near and far are judged every step from fixed
@@ -37,9 +55,7 @@ def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
         ((10.0, 3.5), Side.L), ((10.0, 4.5), Side.R), ((6.0, 2.0), Side.L),
         ((4.0, 2.0), Side.R), ((16.0, 6.0), Side.L), ((3.0, 7.0), Side.R)])]
     sightings = [np.array([2.0, 4.0]), np.array([8.0, 4.0]), np.array([12.0, 4.0])]
-    sweeps = []
-    sweep = hidden._sweep
-    monkeypatch.setattr(hidden, "_sweep", lambda *a, **kw: sweeps.append(1) or sweep(*a, **kw))
+    sweeps = _count_sweeps(monkeypatch)
     for k in range(1, len(kfs) + 1):
         grid = builder.update(SimpleNamespace(keyframes=kfs[:k],
                                               stats=SimpleNamespace(map_rebuilds=0)))
@@ -49,9 +65,7 @@ def test_cached_answers_equal_a_fresh_sweep_as_the_grid_grows(monkeypatch):
         for gap in gaps:
             # on one grid a gap is judged once, from where it is first seen on that grid
             first_xy = sightings[k % len(sightings)]
-            fresh = sweep(grid, gap.mean_xy, first_xy, gap.side, 8.0, unseen_mask=unseen,
-                          behind=hidden.space_behind(grid, gap.mean_xy, hidden.far_side(
-                              gap.mean_xy, first_xy, 8.0), 8.0))
+            fresh = _fresh(grid, gap, first_xy, unseen)
             far = np.hypot(*(gap.mean_xy - robot_xy)) > 16.0
             for from_xy in np.roll(sightings, -(k % len(sightings)), axis=0):
                 got = judge.region(grid, gap, from_xy)
@@ -75,32 +89,37 @@ def test_a_change_away_from_what_a_leaf_hides_keeps_its_answer(monkeypatch):
     state[35:45, 50] = -1  # its doorway in the wall x = 5.0-5.1, y 3.5-4.5
     from gnt_slam.planning.occupancy import OccupancyGrid
 
-    def grid(version, edit=None):
+    def grid(version, *edits, grown_cells=0):
+        """The grid of ``version``; ``grown_cells``: grown by as many cells on every side."""
         s = state.copy()
-        if edit is not None:
-            s[edit[0], edit[1]] = edit[2]
-        return OccupancyGrid(s, np.zeros(2), 0.1, 0.3, version=version)
+        for rows, cols, value in edits:
+            s[rows, cols] = value
+        s = np.pad(s, grown_cells, constant_values=-1)
+        return OccupancyGrid(s, np.full(2, -0.1 * grown_cells), 0.1, 0.3, version=version)
 
     robot_xy = np.array([4.0, 4.0])
     gap = _gap(7, (5.05, 4.55), Side.L)  # the upper jamb seen from the room
     judge = HiddenRegionJudge(8.0, 0.25)
-    sweeps = []
-    sweep = hidden._sweep
-    monkeypatch.setattr(hidden, "_sweep", lambda *a, **kw: sweeps.append(1) or sweep(*a, **kw))
+    sweeps = _count_sweeps(monkeypatch)
 
     def judged(g):
         judge.start_step(g, robot_xy)
         got = judge.region(g, gap, robot_xy)
-        unseen = g.unseen_reachable(g.open_label_at(robot_xy))
-        fresh = sweep(g, gap.mean_xy, robot_xy, gap.side, 8.0, unseen_mask=unseen,
-                      behind=hidden.space_behind(g, gap.mean_xy, hidden.far_side(
-                          gap.mean_xy, robot_xy, 8.0), 8.0))
-        assert got == fresh
+        assert got == _fresh(g, gap, robot_xy, g.unseen_reachable(g.open_label_at(robot_xy)))
         return got
 
     first = judged(grid(1))
     assert first.unseen_m2 > 1.0 and len(sweeps) == 1
     judged(grid(2, (25, 23, 100)))  # a post drawn at (2.3, 2.5), behind the robot
     assert len(sweeps) == 1  # the answer kept
-    judged(grid(3, (np.s_[40:43], np.s_[52:55], 0)))  # a patch of the unseen room seen
+    patch = (np.s_[40:43], np.s_[52:55], 0)
+    judged(grid(3, patch))  # a patch of the unseen room seen
+    assert len(sweeps) == 2
+    # a patch of the unseen room seen away from the sweep (its lower corner): the space behind
+    # the gap is found again, the sweep's samples are weighed against it, none swept again
+    corner = (np.s_[22:25], np.s_[70:73], 0)
+    judged(grid(4, patch, corner))
+    assert len(sweeps) == 2
+    # ... and so after the grid grew (its cells renumbered) and another patch there was seen
+    judged(grid(5, patch, corner, (np.s_[22:25], np.s_[60:63], 0), grown_cells=16))
     assert len(sweeps) == 2
