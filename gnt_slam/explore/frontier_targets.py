@@ -62,9 +62,9 @@ def frontier_gain_m2(grid, frontier: Frontier, r_max_m: float,
         return 0.0
     gain = labels_in(labels, touched)
     for space in claimed:  # the overlap of the two windows
-        a, b = np.maximum(lo, space.lo_rc), np.minimum(hi, space.hi_rc)
+        space_lo = space.lo_in(grid)
+        a, b = np.maximum(lo, space_lo), np.minimum(hi, space_lo + space.mask.shape)
         if (b > a).all():
             gain[a[0] - lo[0]:b[0] - lo[0], a[1] - lo[1]:b[1] - lo[1]] &= ~space.mask[
-                a[0] - space.lo_rc[0]:b[0] - space.lo_rc[0],
-                a[1] - space.lo_rc[1]:b[1] - space.lo_rc[1]]
+                a[0] - space_lo[0]:b[0] - space_lo[0], a[1] - space_lo[1]:b[1] - space_lo[1]]
     return float(gain.sum()) * res * res

@@ -67,18 +67,22 @@ NOTHING_HIDDEN = HiddenRegion(1.0, 0.0)
 @dataclass(frozen=True)
 class SpaceBehind:
     """Unknown cells behind a gap (module docstring) in the window [lo, lo + mask.shape) of
-    grid cells, which may reach beyond the grid (there: unknown, open)."""
+    the cells of a grid with origin ``origin_xy``, which may reach beyond the grid (there:
+    unknown, open). Grids grow on a global lattice, so the window holds for the later, larger
+    grids too (:meth:`lo_in`)."""
 
     lo_rc: np.ndarray
     mask: np.ndarray
+    origin_xy: np.ndarray  # of the grid lo_rc is counted in
 
-    @property
-    def hi_rc(self) -> np.ndarray:
-        return self.lo_rc + np.array(self.mask.shape)
+    def lo_in(self, grid) -> np.ndarray:
+        """The window's first cell in the cells of ``grid`` (of the same lattice)."""
+        shift_rc = (np.asarray(self.origin_xy) - grid.origin_xy)[::-1] / grid.resolution_m
+        return self.lo_rc + np.rint(shift_rc).astype(np.int64)
 
-    def at(self, cells_rc: np.ndarray) -> np.ndarray:
-        """The mask at grid cells [row, col] (N, 2); False outside the window."""
-        rc = cells_rc - self.lo_rc
+    def at(self, grid, cells_rc: np.ndarray) -> np.ndarray:
+        """The mask at cells [row, col] (N, 2) of ``grid``; False outside the window."""
+        rc = cells_rc - self.lo_in(grid)
         inside = ((rc >= 0) & (rc < self.mask.shape)).all(axis=1)
         out = np.zeros(len(rc), dtype=bool)
         out[inside] = self.mask[rc[inside, 0], rc[inside, 1]]
@@ -131,7 +135,7 @@ def _space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: flo
     seeds = np.unique(labels[cells[near, 0], cells[near, 1]])
     mask = labels_in(labels, seeds) if seeds.size else np.zeros(labels.shape, dtype=bool)
     seed_box_rc = np.array([lo + box_lo - 1, lo + box_hi + 1])  # grid cells [lo, hi)
-    return SpaceBehind(lo, mask), seed_box_rc
+    return SpaceBehind(lo, mask, grid.origin_xy.copy()), seed_box_rc
 
 
 def far_side(tangent_xy: np.ndarray, from_xy: np.ndarray, r_max_m: float) -> np.ndarray:
@@ -299,7 +303,7 @@ def _region(grid, samples: SweptSamples | None, unseen_mask=None,
         inside = grid.in_bounds(cells)
         reachable[inside] = unseen_mask[cells[inside, 0], cells[inside, 1]]
     if behind is not None:
-        reachable &= behind.at(cells)
+        reachable &= behind.at(grid, cells)
     unseen_m2 = float(samples.area_m2[reachable].sum())
     if samples.seen_m2 + unseen_m2 <= 0.0:
         return NOTHING_HIDDEN
@@ -396,7 +400,7 @@ class HiddenRegionJudge:
                     behind, seed_box_rc = self._space_behind(grid, gap, from_xy)
                     judged = _Judged(grid.version, _region(grid, hit.samples, self._unseen, behind),
                                      inputs, hit.samples, hit.swept, behind,
-                                     self._around(behind, seed_box_rc))
+                                     self._around(grid, behind, seed_box_rc))
                 # the answer a recomputation on this grid gives, and kept as one
                 judged.version = grid.version
         if judged is None:
@@ -406,7 +410,7 @@ class HiddenRegionJudge:
                                      shadow=self.shadow, read=read)
             judged = _Judged(grid.version, _region(grid, samples, self._unseen, behind), inputs,
                              samples, self._changes.blocks(read), behind,
-                             self._around(behind, seed_box_rc))
+                             self._around(grid, behind, seed_box_rc))
         self._cache[key] = judged
         self._latest[gap.id] = (grid.version, gap.mean_xy.copy(), judged)
         return judged
@@ -415,13 +419,13 @@ class HiddenRegionJudge:
         far_xy = far_side(gap.mean_xy, from_xy, self.r_max_m)
         return _space_behind(grid, gap.mean_xy, far_xy, self.r_max_m)
 
-    def _around(self, behind: SpaceBehind, seed_box_rc: np.ndarray) -> BlockFootprint:
+    def _around(self, grid, behind: SpaceBehind, seed_box_rc: np.ndarray) -> BlockFootprint:
         """The cells the space behind the gap depends on, as lattice blocks: the space itself
         and the cells round it (a change inside splits it, one beside it joins it to another
         component), and the box its seeds were searched in (a new free cell there seeds
         another component). No change elsewhere in the window changes it."""
         box = np.ones(tuple(seed_box_rc[1] - seed_box_rc[0]), dtype=bool)
-        return self._changes.blocks(windows=[(behind.lo_rc, dilate8(behind.mask)),
+        return self._changes.blocks(windows=[(behind.lo_in(grid), dilate8(behind.mask)),
                                              (seed_box_rc[0], box)])
 
     def _changed(self, grid, version: int, footprint: BlockFootprint) -> bool:

@@ -35,12 +35,12 @@ def test_space_a_leaf_claims_is_not_counted_again_for_a_frontier(walled_room):
     whole = frontier_gain_m2(grid, frontier, 8.0)
     left = np.zeros((20, 15), dtype=bool)  # a leaf claims the pocket's left half, x 2-3.5
     left[:, :] = True
-    claimed = SpaceBehind(np.array([50, 20]), left)
+    claimed = SpaceBehind(np.array([50, 20]), left, grid.origin_xy)
     rest = frontier_gain_m2(grid, frontier, 8.0, [claimed])
     in_left = (grid.open & (grid.state == UNKNOWN))[50:70, 20:35].sum() * RES_M**2
     assert in_left > 1.0
     assert abs(rest - (whole - in_left)) < 1e-9
-    everything = SpaceBehind(np.array([0, 0]), np.ones(grid.shape, dtype=bool))
+    everything = SpaceBehind(np.array([0, 0]), np.ones(grid.shape, dtype=bool), grid.origin_xy)
     assert frontier_gain_m2(grid, frontier, 8.0, [everything]) == 0.0
 
 

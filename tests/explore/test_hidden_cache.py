@@ -106,6 +106,10 @@ def test_a_change_away_from_what_a_leaf_hides_keeps_its_answer(monkeypatch):
         judge.start_step(g, robot_xy)
         got = judge.region(g, gap, robot_xy)
         assert got == _fresh(g, gap, robot_xy, g.unseen_reachable(g.open_label_at(robot_xy)))
+        space = judge.space(g, gap, robot_xy)  # and the space behind, in this grid's cells
+        fresh = hidden.space_behind(g, gap.mean_xy, hidden.far_side(gap.mean_xy, robot_xy, 8.0),
+                                    8.0)
+        assert (space.lo_in(g) == fresh.lo_in(g)).all() and (space.mask == fresh.mask).all()
         return got
 
     first = judged(grid(1))
@@ -121,5 +125,7 @@ def test_a_change_away_from_what_a_leaf_hides_keeps_its_answer(monkeypatch):
     judged(grid(4, patch, corner))
     assert len(sweeps) == 2
     # ... and so after the grid grew (its cells renumbered) and another patch there was seen
-    judged(grid(5, patch, corner, (np.s_[22:25], np.s_[60:63], 0), grown_cells=16))
+    seen = (patch, corner, (np.s_[22:25], np.s_[60:63], 0))
+    judged(grid(5, *seen, grown_cells=16))
+    judged(grid(6, *seen, grown_cells=24))  # grown alone: the space behind kept, in new cells
     assert len(sweeps) == 2

@@ -43,14 +43,14 @@ def test_a_gap_on_a_seen_wall_hides_nothing_a_doorway_hides_the_room():
     faux = hidden_region(grid, faux_xy, robot_xy, Side.L, 8.0, unseen_mask=unseen)
     assert faux.unseen_m2 < 0.25  # ChaseConfig's min_hidden_area_m2: closed by the map
     behind = space_behind(grid, faux_xy, far_side(faux_xy, robot_xy, 8.0), 8.0)
-    assert not behind.at(below_wall[None])[0]
+    assert not behind.at(grid, below_wall[None])[0]
 
     jamb_xy = np.array([8.0, 0.0])  # the doorway's near jamb; the room lies below-left
     jamb = hidden_region(grid, jamb_xy, robot_xy, Side.R, 8.0, unseen_mask=unseen)
     assert jamb.unseen_m2 > 5.0  # most of the 6 x 5 m room is unseen
     room_cell = grid.world_to_cell(np.array([[7.0, -3.0]]))[0]
     far_xy = far_side(jamb_xy, robot_xy, 8.0)
-    assert space_behind(grid, jamb_xy, far_xy, 8.0).at(room_cell[None])[0]
+    assert space_behind(grid, jamb_xy, far_xy, 8.0).at(grid, room_cell[None])[0]
 
 
 def test_a_gap_hides_the_shadow_of_its_occluder_not_space_out_of_range():
@@ -111,3 +111,20 @@ def test_in_shadow_marches_far_rays_as_near_ones():
     expected = _in_shadow_by_hand(grid, from_xy, points, 14.0)
     assert 0 < expected.sum() < len(expected)
     np.testing.assert_array_equal(in_shadow(grid, from_xy, points, 14.0), expected)
+
+
+def test_the_space_behind_holds_in_the_cells_of_a_grown_grid():
+    """Grids grow on one lattice (their origin moves by whole cells): the space behind a gap
+    found on a grid reads the same room cells of a larger grid as a fresh search there."""
+    grid = _grid()
+    grown = type(grid)(np.pad(grid.state, ((12, 0), (7, 0)), constant_values=-1),
+                       grid.origin_xy - 0.1 * np.array([7, 12]), grid.resolution_m,
+                       grid.lethal_m)
+    jamb_xy = np.array([8.03, 0.04])  # the doorway's jamb, off the cells' edges
+    far_xy = far_side(jamb_xy, [5.5, 1.0], 8.0)
+    found, fresh = space_behind(grid, jamb_xy, far_xy, 8.0), space_behind(grown, jamb_xy,
+                                                                          far_xy, 8.0)
+    cells = grown.world_to_cell(np.array([[7.0, -3.0], [10.5, -4.5], [4.0, 1.0]]))
+    assert found.at(grown, cells).tolist() == fresh.at(grown, cells).tolist() == [
+        True, True, False]  # the room, not the corridor
+    assert (found.lo_in(grown) == fresh.lo_in(grown)).all()
