@@ -21,6 +21,7 @@ log = logging.getLogger(__name__)
 
 # more cells than this are priced from the whole length field rather than path by path
 FEW_CELLS = 8
+_OFF_EDGE = 1e-6  # [cells] a goal this far inside its cell is off its edges
 _NEIGHBOURS_RC = np.array([[-1, -1], [-1, 0], [-1, 1], [0, -1], [0, 1], [1, -1], [1, 0], [1, 1]])
 
 
@@ -160,6 +161,27 @@ class DistanceField:
         every goal, so each goal's pick is the single goal's."""
         grid = self.grid
         goals_xy = np.asarray(goals_xy, float).reshape(-1, 2)
+        # a goal inside a comfortable cell picks that cell: a point strictly inside a square
+        # cell is nearer its centre than any other cell's (on an edge, a tie the square below
+        # decides)
+        own = grid.world_to_cell(goals_xy)
+        inside = grid.in_bounds(own)
+        rc = np.where(inside[:, None], own, 0)
+        frac = (goals_xy - grid.origin_xy) / grid.resolution_m - own[:, ::-1]
+        own_m = grid.resolution_m * np.hypot(*(frac - 0.5).T)
+        easy = (inside & np.isfinite(self.cost[rc[:, 0], rc[:, 1]])
+                & ~grid.narrow[rc[:, 0], rc[:, 1]] & (frac > _OFF_EDGE).all(axis=1)
+                & (own_m <= 0.5 * radius_m))
+        cells, found = own.copy(), easy.copy()
+        hard = np.flatnonzero(~easy)
+        if len(hard):
+            cells[hard], found[hard] = self._snap_in_square(goals_xy[hard], radius_m)
+        return cells, found
+
+    def _snap_in_square(self, goals_xy: np.ndarray, radius_m: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`snap_goals` by the square of cells round each goal."""
+        grid = self.grid
         n = int(np.ceil(radius_m / grid.resolution_m))
         dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
         offsets = np.column_stack([dr.ravel(), dc.ravel()])

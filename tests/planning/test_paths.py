@@ -182,7 +182,8 @@ def test_snapping_many_goals_at_once_picks_each_goals_own_cell(scene, planning_c
     radius_m = planning_config.goal_snap_radius_m
     rng = np.random.default_rng(7)
     goals_xy = np.vstack([rng.uniform(-1.0, 11.0, size=(60, 2)),
-                          [[5.05, 3.0], [0.1, 0.1], [12.0, 5.0], [9.9, 9.9]]])
+                          [[5.05, 3.0], [0.1, 0.1], [12.0, 5.0], [9.9, 9.9], [2.0, 2.0],
+                           [3.0, 6.05]]])  # on cell edges too
 
     def reference(goal_xy):
         n = int(np.ceil(radius_m / grid.resolution_m))
