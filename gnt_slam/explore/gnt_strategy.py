@@ -122,6 +122,7 @@ class GntStrategy:
         self._frontier_goal: np.ndarray | None = None  # the frontier being driven to
         self._frontier_chosen_step = -(10**9)  # when it was chosen
         self._frontier_step = -(10**9)  # when the map's frontiers were last searched
+        self._reselect_due = False  # the frontier in progress is to be weighed again
         self._choice_grid: tuple[int, int] | None = None  # (epoch, version) of the last choice
         # the map's frontiers, searched at that step, with their gains [m^2]
         self._frontiers: list[tuple[Frontier, float]] = []
@@ -309,7 +310,8 @@ class GntStrategy:
         never dropped because its leaf left the candidates for a step (crossed, or its path
         momentarily blocked): step 2 ends chases. Frontiers compete with the leaves
         (``gnt.chase.frontiers``), or are offered only when no leaf can be chased."""
-        idle = self.chase.target is None and self._frontier_goal is None
+        reselect, self._reselect_due = self._reselect_due, False
+        idle = self.chase.target is None and (self._frontier_goal is None or reselect)
         leaves = self._candidates(ctx, gaps)
         frontiers = []
         if self.config.chase.frontiers or not any(np.isfinite(c.cost_m) for c in leaves):
@@ -317,6 +319,9 @@ class GntStrategy:
         current = self._current_id(frontiers)
         best = self.policy.choose(leaves + frontiers, current, ctx.T_map_robot[:2])
         if best is None or best.gap_id == current:
+            if reselect:  # the frontier in progress, kept at its goal of the fresh search
+                self._frontier_goal = None if best is None else best.goal_xy.copy()
+                self._frontier_chosen_step = ctx.step
             return
         if best.gap_id < 0:  # a frontier
             self.chase = Chase()
@@ -339,13 +344,17 @@ class GntStrategy:
     # --- 4. frontiers, and the end ----------------------------------------------------------
 
     def _end_frontier(self, ctx: DecisionContext) -> None:
-        """The frontier goal ends when reached or failed (the navigator blacklists it), or is
-        due for re-selection (explore_lite's fixed planning rate); the map is searched again."""
+        """The frontier goal ends when reached or failed (the navigator blacklists it). When it
+        is due for re-selection (explore_lite's fixed planning rate) the map is searched again
+        and the frontier in progress weighed against the candidates as the target in progress
+        (the policy's hysteresis), not dropped first: dropped, it lost to any candidate that
+        scored the least bit better every ``reselect_every_steps``."""
         if self._frontier_goal is None or self.search is None:
             return
-        due = ctx.step - self._frontier_chosen_step >= self.search.config.reselect_every_steps
-        if due or ctx.nav_status in (NavStatus.REACHED, *_FAILED):
+        if ctx.nav_status in (NavStatus.REACHED, *_FAILED):
             self._frontier_goal = None
+        elif ctx.step - self._frontier_chosen_step >= self.search.config.reselect_every_steps:
+            self._reselect_due = True
 
     def _finish(self) -> Decision:
         """No leaf and no frontier left to go to: with the frontier search the map has the
@@ -370,8 +379,8 @@ class GntStrategy:
         # 0 drive 150 m without new coverage and hit the step cap): between two grids only
         # the robot's position changes the weights, by at most a keyframe's travel
         map_changed = (ctx.grid.epoch, ctx.grid.version) != self._choice_grid
-        if ctx.events or (self.chase.target is None
-                          and (self._frontier_goal is None or map_changed)):
+        if ctx.events or self._reselect_due or (
+                self.chase.target is None and (self._frontier_goal is None or map_changed)):
             self._choose(ctx, gaps)
             self._choice_grid = (ctx.grid.epoch, ctx.grid.version)
         if self.chase.target is not None:

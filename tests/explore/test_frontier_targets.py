@@ -94,3 +94,38 @@ def test_gnt_finishes_at_a_nook_and_goes_to_a_pocket(walled_room):
     assert strategy.search.hiding_nothing == 1
     _, decision = _decide_until_warm(walled_room(with_pocket=True))
     assert not decision.done and decision.target == "frontier"
+
+
+def test_the_frontier_in_progress_keeps_its_hysteresis_when_it_is_weighed_again(walled_room):
+    """At each re-selection (explore_lite's planning rate) the frontier being driven to is
+    weighed again as the target in progress: a rival a little better (within the policy's
+    hysteresis) does not take over, a much better one does."""
+    from gnt_slam.config import GapConfig
+    from gnt_slam.explore.base import DecisionContext
+    from gnt_slam.explore.chase import Candidate
+    from gnt_slam.explore.gnt_strategy import GntStrategy
+    from gnt_slam.planning.navigator import NavStatus
+
+    grid, robot_xy = walled_room(), np.array([4.0, 2.0])
+    strategy = GntStrategy(GntConfig(), GapConfig(), PlanningConfig(),
+                           frontier_config=FrontierConfig())
+    a_xy, b_xy = np.array([1.0, 5.0]), np.array([7.0, 5.0])
+    rival = {"gain": 5.0}  # B's gain; A's is 10 at the same cost
+    strategy._candidates = lambda ctx, gaps: []
+    strategy._frontier_candidates = lambda ctx, fresh: [
+        Candidate(-1, a_xy, 4.0, 10.0), Candidate(-2, b_xy, 4.0, rival["gain"])]
+
+    def goal_at(step):
+        return strategy.decide(DecisionContext(
+            step=step, T_map_robot=np.array([*robot_xy, 0.0]), grid=grid,
+            nav_status=NavStatus.MOVING, path_cost=lambda xy: np.hypot(*(
+                np.reshape(xy, (-1, 2)) - robot_xy).T),
+            dist_field=lambda: None, is_blacklisted=lambda xy: False,
+            forgive_blacklist=lambda: False, gaps=[], events=[])).goal_xy
+
+    every = FrontierConfig().reselect_every_steps
+    assert np.allclose(goal_at(0), a_xy)
+    rival["gain"] = 12.0  # 1.2 x A: within the hysteresis (1.5 x)
+    assert all(np.allclose(goal_at(step), a_xy) for step in range(1, 3 * every))
+    rival["gain"] = 20.0  # 2 x A
+    assert np.allclose(goal_at(4 * every), b_xy)
