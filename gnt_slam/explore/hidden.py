@@ -333,15 +333,15 @@ class HiddenRegionJudge:
     the same tangent point and viewpoint) stays valid while no cell it depends on changed in
     a later grid (its footprints, kept as 8 x 8 lattice blocks, ``planning.grid_changes``):
     exactly the answer a recomputation would give, at the cost of a look-up. The footprint
-    is in two parts, the cells the sweep read (:meth:`_swept`) and those the space behind the
-    gap depends on (:meth:`_around`): the space behind is a component of the unknown, whose
-    edge moves wherever the robot looks, so when only the second part changed the space
-    behind is found again and the sweep's unknown samples weighed against it, without a new
-    sweep. (The footprint was the whole window, the tangent point +- r_max, until cluttered
-    plans showed its cost: on g4s_y2 a new grid re-judged some twenty hidden leaves, each
-    because some cell of its 16 x 16 m window had changed.) On one grid a gap is judged
-    once, from where it was first seen on that grid, and again only when its tangent point
-    moved more than the key's quarter metre (not whenever it crosses a quantisation
+    is in two parts, the cells the sweep read (``read`` of :func:`_sweep`) and those the
+    space behind the gap depends on (:meth:`_around`): the space behind is a component of the
+    unknown, whose edge moves wherever the robot looks, so when only the second part changed
+    the space behind is found again and the sweep's unknown samples weighed against it,
+    without a new sweep. (The footprint was the whole window, the tangent point +- r_max,
+    until cluttered plans showed its cost: on g4s_y2 a new grid re-judged some twenty hidden
+    leaves, each because some cell of its 16 x 16 m window had changed.) On one grid a gap is
+    judged once, from where it was first seen on that grid, and again only when its tangent
+    point moved more than the key's quarter metre (not whenever it crosses a quantisation
     boundary): what a gap hides changes with the map."""
 
     def __init__(self, r_max_m: float, min_hidden_area_m2: float, shadow: bool = True):
