@@ -173,16 +173,23 @@ class DistanceField:
                 & ~grid.narrow[rc[:, 0], rc[:, 1]] & (frac > _OFF_EDGE).all(axis=1)
                 & (own_m <= 0.5 * radius_m))
         cells, found = own.copy(), easy.copy()
+        # else the nearest comfortable cell, all of which lie in the square of half the radius
+        # (the same cells in the same order as in the whole square, so the same pick) ...
         hard = np.flatnonzero(~easy)
-        if len(hard):
-            cells[hard], found[hard] = self._snap_in_square(goals_xy[hard], radius_m)
+        half_n = int(np.ceil(0.5 * radius_m / grid.resolution_m)) + 1
+        cells[hard], found[hard], comfortable = self._snap_in_square(goals_xy[hard], radius_m,
+                                                                     half_n)
+        # ... and with none there, the nearest reachable cell in the square of the radius
+        rest = hard[~comfortable]
+        cells[rest], found[rest], _ = self._snap_in_square(
+            goals_xy[rest], radius_m, int(np.ceil(radius_m / grid.resolution_m)))
         return cells, found
 
-    def _snap_in_square(self, goals_xy: np.ndarray, radius_m: float
-                        ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`snap_goals` by the square of cells round each goal."""
+    def _snap_in_square(self, goals_xy: np.ndarray, radius_m: float, n: int
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`snap_goals` by the square of cells of half-side ``n`` round each goal: the
+        cells, which were found, and which of them are comfortable."""
         grid = self.grid
-        n = int(np.ceil(radius_m / grid.resolution_m))
         dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
         offsets = np.column_stack([dr.ravel(), dc.ravel()])
         cells = grid.world_to_cell(goals_xy)[:, None, :] + offsets[None]  # (N, K, 2)
@@ -194,9 +201,10 @@ class DistanceField:
         comfortable = ok & ~grid.narrow[rc[:, 0], rc[:, 1]] & (gap_m <= 0.5 * radius_m)
         shape = cells.shape[:2]
         ok, comfortable, gap_m = ok.reshape(shape), comfortable.reshape(shape), gap_m.reshape(shape)
-        pick = np.where(comfortable.any(axis=1, keepdims=True), comfortable, ok)
+        any_comfortable = comfortable.any(axis=1)
+        pick = np.where(any_comfortable[:, None], comfortable, ok)
         best = np.argmin(np.where(pick, gap_m, np.inf), axis=1)
-        return cells[np.arange(len(cells)), best], ok.any(axis=1)
+        return cells[np.arange(len(cells)), best], ok.any(axis=1), any_comfortable
 
     def lengths_to_cells(self, cells_rc: np.ndarray) -> np.ndarray:
         """(N,) path lengths [m] to cells [row, col] (N, 2): from the whole length field (one
