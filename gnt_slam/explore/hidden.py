@@ -216,13 +216,14 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float,
         radii = 2.0 * res + step_m * k
         row, col, inside = grid.cells_of(from_xy[0] + radii * cos_t[ray],
                                          from_xy[1] + radii * sin_t[ray])
-        if read is not None:
-            read.append((row, col))
         wall = np.flatnonzero(inside)
         wall = wall[grid.occupied[row[wall], col[wall]]]
         wall_ray = ray[wall]  # a ray's first wall sample is where its run in wall starts
         first = np.flatnonzero(np.r_[True, wall_ray[1:] != wall_ray[:-1]]) if len(wall) else wall
         first_m[wall_ray[first]] = radii[wall[first]]
+        if read is not None:  # each ray's samples up to its first wall decide the answer
+            decided = radii <= first_m[ray]
+            read.append((row[decided], col[decided]))
         done[active] = upto
         active = active[~np.isfinite(first_m[active]) & (upto < counts[active])]
         chunk *= 2
