@@ -20,7 +20,9 @@ robot drives; the policy here is four named rules, each one switchable (an ablat
    at the end). Measured on the 37 worlds x 3 seeds: whole path -1.4 %, finish overhead
    1.20 -> 1.17, but path to 95 % +3.0 % (GNT/frontier median 0.972 -> 1.008): off.
 4. **hysteresis** -- a chase in progress is kept unless another leaf scores more than
-   ``1 + hysteresis`` times as well, so two similar leaves do not trade places every step.
+   ``1 + hysteresis`` times as well, so two similar leaves do not trade places every step; a
+   frontier goal in progress too, also when it is weighed again at explore_lite's planning
+   rate (``explore.gnt_strategy``).
 """
 
 from __future__ import annotations
