@@ -43,7 +43,8 @@ from gnt_slam.explore.base import Decision, DecisionContext
 from gnt_slam.explore.chase import Candidate, ChasePolicy
 from gnt_slam.explore.completion import FrontierSearch
 from gnt_slam.explore.frontier_targets import frontier_gain_m2
-from gnt_slam.explore.hidden import HiddenRegionJudge, SpaceBehind
+from gnt_slam.explore.hidden import SpaceBehind
+from gnt_slam.explore.hidden_judge import HiddenRegionJudge
 from gnt_slam.explore.places import PlaceMemory
 from gnt_slam.gaps.types import EventKind, Side, TrackedGap
 from gnt_slam.gnt import GapNavigationTree

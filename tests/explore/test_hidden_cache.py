@@ -5,8 +5,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from gnt_slam.config import PlanningConfig
-from gnt_slam.explore import hidden
-from gnt_slam.explore.hidden import HiddenRegionJudge
+from gnt_slam.explore import hidden, hidden_judge
+from gnt_slam.explore.hidden_judge import HiddenRegionJudge
 from gnt_slam.gaps.types import Side, TrackedGap
 from gnt_slam.planning.grid_builder import GridBuilder
 from tests.planning.conftest import box_segments, make_keyframes
@@ -16,20 +16,20 @@ def _gap(i, xy, side):
     return TrackedGap(i, np.asarray(xy, float), np.eye(2) * 0.01, side, 0.0)
 
 
-_SWEEP_SAMPLES = hidden._sweep_samples
+_SWEEP_SAMPLES = hidden.sweep_samples
 
 
 def _fresh(grid, gap, from_xy, unseen):
     """A fresh sweep of the grid (not counted by the tests' sweep counter)."""
     behind = hidden.space_behind(grid, gap.mean_xy, hidden.far_side(gap.mean_xy, from_xy, 8.0),
                                  8.0)
-    return hidden._region(grid, _SWEEP_SAMPLES(grid, gap.mean_xy, from_xy, gap.side, 8.0), unseen,
-                          behind)
+    samples = _SWEEP_SAMPLES(grid, gap.mean_xy, from_xy, gap.side, 8.0)
+    return hidden.weigh_samples(grid, samples, unseen, behind)
 
 
 def _count_sweeps(monkeypatch) -> list:
     sweeps = []
-    monkeypatch.setattr(hidden, "_sweep_samples",
+    monkeypatch.setattr(hidden_judge, "sweep_samples",
                         lambda *a, **kw: sweeps.append(1) or _SWEEP_SAMPLES(*a, **kw))
     return sweeps
 
