@@ -168,7 +168,7 @@ class DistanceField:
         inside = grid.in_bounds(own)
         rc = np.where(inside[:, None], own, 0)
         frac = (goals_xy - grid.origin_xy) / grid.resolution_m - own[:, ::-1]
-        own_m = grid.resolution_m * np.hypot(*(frac - 0.5).T)
+        own_m = np.hypot(*(grid.cell_to_world(own) - goals_xy).T)  # as the square measures
         easy = (inside & np.isfinite(self.cost[rc[:, 0], rc[:, 1]])
                 & ~grid.narrow[rc[:, 0], rc[:, 1]] & (frac > _OFF_EDGE).all(axis=1)
                 & (own_m <= 0.5 * radius_m))
