@@ -108,7 +108,7 @@ def space_behind(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: floa
 
 
 def space_behind_and_seeds(grid, tangent_xy: np.ndarray, far_xy: np.ndarray, r_max_m: float
-                  ) -> tuple[SpaceBehind, np.ndarray]:
+                           ) -> tuple[SpaceBehind, np.ndarray]:
     """:func:`space_behind`, and the box of grid cells [lo, hi) its seeds were searched in
     (the far beam's, a cell wider: the free cells read)."""
     res = grid.resolution_m
@@ -232,8 +232,9 @@ def in_shadow(grid, from_xy: np.ndarray, points_xy: np.ndarray, r_max_m: float,
 @dataclass(frozen=True)
 class SweptSamples:
     """What a sweep found that does not depend on the space behind the gap: the area of its
-    region the map has seen, and its unknown samples (map frame, (M, 2); in lattice cells, so
-    they stay where they are when the grid grows) with the area each stands for [m^2]."""
+    region the map has seen, and its unknown samples with the area each stands for [m^2]. The
+    samples are points in the map frame (M, 2), not grid cells, so they stay where they are
+    when the grid grows and its cells are numbered anew."""
 
     seen_m2: float
     points_xy: np.ndarray
@@ -244,17 +245,16 @@ def _sweep(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD, n_rays=
            unseen_mask=None, behind: SpaceBehind | None = None,
            shadow: bool = True, read: list | None = None) -> HiddenRegion:
     """:func:`hidden_region` given the space behind the gap. ``read``: a list the grid cells
-    the answer depends on, but for the space behind and the unseen mask, are appended to
-    ((rows, cols) arrays, beyond the grid too): each ray's samples up to its first wall, and
-    the shadow test's."""
+    the sweep read are appended to ((rows, cols) arrays, beyond the grid too): each ray's
+    samples up to its first wall, and the shadow test's; the space behind depends on others."""
     samples = sweep_samples(grid, tangent_xy, robot_xy, side, r_max_m, span_rad, n_rays,
-                             shadow, read)
+                            shadow, read)
     return weigh_samples(grid, samples, unseen_mask, behind)
 
 
 def sweep_samples(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD,
-                   n_rays=N_RAYS, shadow: bool = True, read: list | None = None
-                   ) -> SweptSamples | None:
+                  n_rays=N_RAYS, shadow: bool = True, read: list | None = None
+                  ) -> SweptSamples | None:
     """The sweep of :func:`_sweep` up to what the space behind decides (None: no region)."""
     sight = np.asarray(tangent_xy, float) - np.asarray(robot_xy, float)[:2]
     if float(np.hypot(*sight)) < 1e-6:
@@ -291,7 +291,7 @@ def sweep_samples(grid, tangent_xy, robot_xy, side, r_max_m, span_rad=SPAN_RAD,
 
 
 def weigh_samples(grid, samples: SweptSamples | None, unseen_mask=None,
-            behind: SpaceBehind | None = None) -> HiddenRegion:
+                  behind: SpaceBehind | None = None) -> HiddenRegion:
     """The hidden region of a sweep's samples: its unknown samples count as unseen area where
     the robot can reach them (``unseen_mask``; beyond the grid: unknown, open as far as known)
     behind the gap (``behind``)."""

@@ -127,5 +127,6 @@ def test_a_change_away_from_what_a_leaf_hides_keeps_its_answer(monkeypatch):
     # ... and so after the grid grew (its cells renumbered) and another patch there was seen
     seen = (patch, corner, (np.s_[22:25], np.s_[60:63], 0))
     judged(grid(5, *seen, grown_cells=16))
-    judged(grid(6, *seen, grown_cells=24))  # grown alone: the space behind kept, in new cells
+    # grown alone: the sweep's samples kept (map-frame points), weighed on the new cells
+    judged(grid(6, *seen, grown_cells=24))
     assert len(sweeps) == 2
