@@ -5,6 +5,8 @@ every name here; kept apart because it is one idea of its own.
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from gnt_slam.config_section import Section as _Section
@@ -21,6 +23,9 @@ class ChaseConfig(_Section):
     tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
     tour_candidates: int = Field(8, ge=2)  # best leaves in the tour
     tour_nearest: bool = False  # the tour takes in as many nearest by path too (chase.py)
+    # the tour's measure: its length; the gain-weighted mean path until each stop is reached
+    # (latency); or the sum of both (chase.tour_order)
+    tour_objective: Literal["length", "latency", "both"] = "length"
     hysteresis: float = Field(0.5, ge=0.0)  # switch chase only for a (1 + this)x better score
     # a gap hiding less unseen area than this [m^2] is closed by the map (a faux gap: jagged
     # wall, clutter, a doubled wall); about the floor area of the robot's own footprint

@@ -95,6 +95,10 @@ def test_every_command_has_help_printed_as_written(command, tmp_path):
         assert "[config: gnt]" in result.stdout
     if command == "slam":
         assert "[/odom if present" in result.stdout
+    if command == "benchmark":  # every ablation is named (the help wraps lines, even at "-")
+        from gnt_slam.eval.benchmark import ABLATIONS
+        text = "".join(result.stdout.split())
+        assert all(a in text for a in ABLATIONS), text
 
 
 def test_help_exits_0_and_bare_command_shows_help(tmp_path):

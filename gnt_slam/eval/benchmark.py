@@ -21,7 +21,9 @@ round covariance the paper argues against, in place of Gamma); ``no-utility``, `
 what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
 :mod:`gnt_slam.explore.hidden`); ``no-frontiers`` offers the map's frontiers only once no leaf
 can be chased, as a fallback (``gnt.chase.frontiers``, :mod:`gnt_slam.explore.frontier_targets`);
-``tour-nearest`` adds the nearest targets to the tour's best (``gnt.chase.tour_nearest``).
+``tour-nearest`` adds the nearest targets to the tour's best (``gnt.chase.tour_nearest``);
+``tour-latency`` and ``tour-both`` order the tour by its gain-weighted mean arrival, or by that
+plus its length, instead of its length (``gnt.chase.tour_objective``).
 
 Outputs: ``results.csv``, ``summary.md``, ``figures/coverage_<world>.png``,
 ``figures/ate_<world>.png`` and ``benchmark.json`` (how many runs were executed, skipped, failed).
@@ -55,7 +57,8 @@ log = logging.getLogger(__name__)
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
 ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "no-tour",
-             "no-hysteresis", "no-shadow", "no-frontiers", "tour-nearest")
+             "no-hysteresis", "no-shadow", "no-frontiers", "tour-nearest", "tour-latency",
+             "tour-both")
 ABLATED_STRATEGY = "gnt"
 
 
@@ -192,6 +195,8 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
         config.gnt.chase.frontiers = False
     elif spec.ablation == "tour-nearest":
         config.gnt.chase.tour_nearest = True
+    elif spec.ablation in ("tour-latency", "tour-both"):
+        config.gnt.chase.tour_objective = spec.ablation.removeprefix("tour-")
     return config
 
 

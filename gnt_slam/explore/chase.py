@@ -19,6 +19,11 @@ robot drives; the policy here is four named rules, each one switchable (an ablat
    beside the robot never ranks among the best by utility, yet skipping it costs a return trip
    at the end). Measured on the 37 worlds x 3 seeds: whole path -1.4 %, finish overhead
    1.20 -> 1.17, but path to 95 % +3.0 % (GNT/frontier median 0.972 -> 1.008): off.
+   The tour's measure (``tour_objective``) is its length, or its gain-weighted mean arrival
+   (the weighted minimum latency problem: Blum et al., "The minimum latency problem", STOC
+   1994 -- each stop's gain counts from when it is reached, so the high-value stops come
+   first instead of at whichever end makes the path shortest), or the sum of both. Neither
+   alternative beat the length on the 37 worlds (README, "The tour's measure"): off.
 4. **hysteresis** -- a chase in progress is kept unless another leaf scores more than
    ``1 + hysteresis`` times as well, so two similar leaves do not trade places every step; a
    frontier goal in progress too, also when it is weighed again at explore_lite's planning
@@ -27,6 +32,7 @@ robot drives; the policy here is four named rules, each one switchable (an ablat
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +74,8 @@ class ChasePolicy:
             nearest = sorted(ranked[k:], key=lambda c: c.cost_m)[:k] if (
                 self.config.tour_nearest) else []
             stops = ranked[:k] + nearest
-            best = stops[tour_order(stops, robot_xy)[0]]
+            gains_m2 = np.array([c.unseen_m2 for c in stops])
+            best = stops[tour_order(stops, robot_xy, gains_m2, self.config.tour_objective)[0]]
         current = next((c for c in pool if c.gap_id == current_id), None)
         keep = current is not None and best.gap_id != current_id and (
             self.score(best) <= (1.0 + self.config.hysteresis) * self.score(current))
@@ -77,8 +84,12 @@ class ChasePolicy:
         return best
 
 
-def tour_order(candidates: list[Candidate], robot_xy: np.ndarray) -> list[int]:
-    """Indices of ``candidates`` in the order of a short open tour from the robot."""
+def tour_order(candidates: list[Candidate], robot_xy: np.ndarray,
+               gains_m2: np.ndarray | None = None, objective: str = "length") -> list[int]:
+    """Indices of ``candidates`` in the order of a short open tour from the robot, by
+    ``objective``: ``length``, the shortest; ``latency``, the least mean arrival per unit of
+    gain (:func:`_latency`, ``gains_m2``); ``both``, the least sum of the two (metres each:
+    how soon the gains come in, and how soon the tour ends)."""
     goals = np.array([c.goal_xy for c in candidates], dtype=float)
     legs_m = np.array([c.cost_m for c in candidates], dtype=float)
     straight_m = np.maximum(np.hypot(*(goals - np.asarray(robot_xy)[:2]).T), 1e-6)
@@ -89,18 +100,39 @@ def tour_order(candidates: list[Candidate], robot_xy: np.ndarray) -> list[int]:
     D = np.zeros((n + 1, n + 1))
     D[0, 1:] = D[1:, 0] = legs_m
     D[1:, 1:] = between_m
-    order = _greedy(D)
-    order = _two_opt(D, order)
-    return [k - 1 for k in order]
+    w = None if gains_m2 is None else np.concatenate([[0.0], np.asarray(gains_m2, float)])
+    if objective == "length":
+        return [k - 1 for k in _two_opt(_greedy(D), lambda o: _path_m(D, o))]
+    w = w / max(float(w.sum()), 1e-12)  # the gain-weighted mean
+
+    def cost(order: list[int]) -> float:
+        latency_m = _latency(D, w, order)
+        return latency_m + _path_m(D, order) if objective == "both" else latency_m
+
+    orders = [_two_opt(start, cost) for start in (_greedy(D, w), _greedy(D))]
+    return [k - 1 for k in min(orders, key=cost)]
 
 
-def _greedy(D: np.ndarray) -> list[int]:
+def _greedy(D: np.ndarray, w: np.ndarray | None = None) -> list[int]:
+    """Nearest next stop; with weights ``w``, the best weight per leg length (Smith's ratio
+    rule for the weighted sum of completion times, 1956)."""
     todo, order, at = set(range(1, len(D))), [], 0
     while todo:
-        at = min(todo, key=lambda k: D[at, k])
+        if w is None:
+            at = min(todo, key=lambda k: D[at, k])
+        else:
+            at = max(todo, key=lambda k, a=at: w[k] / (D[a, k] + 1e-6))
         order.append(at)
         todo.remove(at)
     return order
+
+
+def _latency(D: np.ndarray, w: np.ndarray, order: list[int]) -> float:
+    """Sum over the stops of weight x path length until the stop is reached (the weighted
+    minimum latency of the open tour: each stop's gain counts from when it is reached)."""
+    route = np.array([0, *order])
+    arrival_m = np.cumsum(D[route[:-1], route[1:]])
+    return float(w[route[1:]] @ arrival_m)
 
 
 def _path_m(D: np.ndarray, order: list[int]) -> float:
@@ -108,16 +140,16 @@ def _path_m(D: np.ndarray, order: list[int]) -> float:
     return float(sum(D[a, b] for a, b in zip(route[:-1], route[1:], strict=True)))
 
 
-def _two_opt(D: np.ndarray, order: list[int]) -> list[int]:
-    """Reverse segments of the open path while that shortens it (Croes 1958)."""
-    best, best_m = list(order), _path_m(D, order)
+def _two_opt(order: list[int], cost: Callable[[list[int]], float]) -> list[int]:
+    """Reverse segments of the open path while that lowers ``cost`` (Croes 1958)."""
+    best, best_m = list(order), cost(order)
     improved = True
     while improved:
         improved = False
         for i in range(len(best) - 1):
             for j in range(i + 1, len(best)):
                 trial = best[:i] + best[i : j + 1][::-1] + best[j + 1 :]
-                trial_m = _path_m(D, trial)
+                trial_m = cost(trial)
                 if trial_m < best_m - 1e-9:
                     best, best_m, improved = trial, trial_m, True
     return best

@@ -94,6 +94,9 @@ def test_plan_runs_labels_ablations_and_configs():
     assert run_config(spec, None, None).explore.round_covariance
     with pytest.raises(ConfigError, match="--ablations"):
         plan_runs("paper_corridor", "gnt", "slam", "0", "no-such-ablation")
+    tours = plan_runs("paper_corridor", "gnt", "slam", "0", "tour-latency,tour-both")
+    objectives = {s.ablation: run_config(s, None, None).gnt.chase.tour_objective for s in tours}
+    assert objectives == {None: "length", "tour-latency": "latency", "tour-both": "both"}
     with pytest.raises(ConfigError, match="--mappings"):
         plan_runs("paper_corridor", "gnt", "lidar", "0", "")
 

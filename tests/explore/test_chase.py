@@ -87,3 +87,35 @@ def test_the_tour_takes_in_a_small_target_beside_the_robot_before_the_big_far_on
     best_only = policy(tour=True, utility=True, depth_first=False, tour_candidates=8)
     assert best_only.choose([*far, pocket], None, ROBOT).gap_id == 0
     assert policy(utility=True, depth_first=False).choose([*far, pocket], None, ROBOT).gap_id == 0
+
+
+def _latency_m3(points, gains, order):
+    route = [ROBOT, *(points[k] for k in order)]
+    arrival = np.cumsum([np.hypot(*(b - a)) for a, b in zip(route[:-1], route[1:], strict=True)])
+    return float(np.dot([gains[k] for k in order], arrival))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_latency_tour_is_near_the_best_order_on_small_sets(seed):
+    """Ratio greedy + 2-opt against brute force over all orders of 6 stops: the sum of each
+    stop's gain x the path until it is reached."""
+    rng = np.random.default_rng(seed)
+    points, gains = rng.uniform(-10, 10, (6, 2)), rng.uniform(0.25, 30.0, 6)
+    cands = [cand(i, p, area=a) for i, (p, a) in enumerate(zip(points, gains, strict=True))]
+    order = tour_order(cands, ROBOT, gains, "latency")
+    assert sorted(order) == list(range(6))
+    best = min(_latency_m3(points, gains, p) for p in itertools.permutations(range(6)))
+    assert _latency_m3(points, gains, order) <= 1.1 * best
+
+
+def test_latency_tour_takes_the_big_room_behind_before_the_pockets_ahead():
+    """Pockets at x = 1, 2, 3 (0.25 m^2 each), a room of 40 m^2 at x = -4: the shortest tour
+    takes the pockets first (3 + 7 = 10 m against 4 + 7 = 11 m) and reaches the room after
+    10 m; by gain x path the room comes first (4 m), the pockets after."""
+    points = np.array([[-4.0, 0], [1.0, 0], [2.0, 0], [3.0, 0]])
+    gains = np.array([40.0, 0.25, 0.25, 0.25])
+    cands = [cand(i, p, area=a) for i, (p, a) in enumerate(zip(points, gains, strict=True))]
+    assert tour_order(cands, ROBOT) == [1, 2, 3, 0]
+    assert tour_order(cands, ROBOT, gains, "latency") == [0, 1, 2, 3]
+    assert policy(tour=True, utility=True, depth_first=False,
+                  tour_objective="latency").choose(cands, None, ROBOT).gap_id == 0
