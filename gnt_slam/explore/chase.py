@@ -87,9 +87,9 @@ class ChasePolicy:
 def tour_order(candidates: list[Candidate], robot_xy: np.ndarray,
                gains_m2: np.ndarray | None = None, objective: str = "length") -> list[int]:
     """Indices of ``candidates`` in the order of a short open tour from the robot, by
-    ``objective``: ``length``, the shortest; ``latency``, the least mean arrival per unit of
-    gain (:func:`_latency`, ``gains_m2``); ``both``, the least sum of the two (metres each:
-    how soon the gains come in, and how soon the tour ends)."""
+    ``objective``: ``length``, the shortest; ``latency``, the least gain-weighted mean arrival
+    (:func:`_latency`; ``gains_m2`` per stop, equal if None); ``both``, the least sum of the
+    two (metres each: how soon the gains come in, and how soon the tour ends)."""
     goals = np.array([c.goal_xy for c in candidates], dtype=float)
     legs_m = np.array([c.cost_m for c in candidates], dtype=float)
     straight_m = np.maximum(np.hypot(*(goals - np.asarray(robot_xy)[:2]).T), 1e-6)
@@ -100,10 +100,10 @@ def tour_order(candidates: list[Candidate], robot_xy: np.ndarray,
     D = np.zeros((n + 1, n + 1))
     D[0, 1:] = D[1:, 0] = legs_m
     D[1:, 1:] = between_m
-    w = None if gains_m2 is None else np.concatenate([[0.0], np.asarray(gains_m2, float)])
     if objective == "length":
         return [k - 1 for k in _two_opt(_greedy(D), lambda o: _path_m(D, o))]
-    w = w / max(float(w.sum()), 1e-12)  # the gain-weighted mean
+    gains_m2 = np.ones(n) if gains_m2 is None else np.asarray(gains_m2, dtype=float)
+    w = np.concatenate([[0.0], gains_m2]) / max(float(gains_m2.sum()), 1e-12)  # the mean's
 
     def cost(order: list[int]) -> float:
         latency_m = _latency(D, w, order)
