@@ -35,8 +35,6 @@ import json
 import logging
 import multiprocessing
 import os
-import threading
-import time
 import traceback
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -240,33 +238,6 @@ def _pool_context():
     return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
 
 
-def exit_with(parent_pid: int, poll_s: float = 1.0) -> threading.Thread:
-    """Watch ``parent_pid`` from a daemon thread and end this process once it is gone. A pool
-    worker is a child of the forkserver, not of the benchmark: when the benchmark is killed
-    (SIGTERM, the OOM killer; Ctrl-C reaches the whole process group, a kill does not), its
-    workers would go on with their runs, unseen, holding the cores. A run cut short leaves no
-    run folder (they are written atomically), so resuming the benchmark runs it again."""
-
-    def watch() -> None:
-        while True:
-            time.sleep(poll_s)
-            try:
-                os.kill(parent_pid, 0)  # signal 0: only asks whether the process exists
-            except ProcessLookupError:
-                os._exit(1)
-            except PermissionError:  # it exists (under another user)
-                pass
-
-    thread = threading.Thread(target=watch, name="exit-with-benchmark", daemon=True)
-    thread.start()
-    return thread
-
-
-def _init_pool_worker(counter, parent_pid: int) -> None:
-    init_worker(counter)
-    exit_with(parent_pid)
-
-
 def execute_runs(jobs: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path, workers: int,
                  progress: bool, scheduler: str | None = None,
                  connect_timeout_s: float | None = None) -> list[RunOutcome]:
@@ -311,8 +282,8 @@ def run_in_pool(pending: list[tuple[RunSpec, GntSlamConfig]], out_dir: Path,
     """Yield (spec, metrics, error, traceback) as the local process pool finishes each run."""
     context = _pool_context()
     with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context,
-                             initializer=_init_pool_worker,
-                             initargs=(context.Value("i", 0), os.getpid())) as pool:
+                             initializer=init_worker,
+                             initargs=(context.Value("i", 0),)) as pool:
         futures = {pool.submit(execute_run, spec, config, spec.folder(out_dir)): spec
                    for spec, config in pending}
         for future in as_completed(futures):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import math
@@ -268,34 +267,3 @@ def test_benchmark_killed_mid_way_resumes_only_unfinished_runs(tmp_path):
     assert len(after) == 6 and {k: after[k] for k in before} == before  # untouched
     with (out / "results.csv").open() as f:
         assert len(list(csv.DictReader(f))) == 6
-
-
-def test_workers_end_when_the_benchmark_is_killed(tmp_path):
-    """A pool worker is a child of the forkserver, not of the benchmark: killed alone (SIGTERM,
-    not the terminal's Ctrl-C to the whole group), the benchmark used to leave its workers
-    running their runs; they now watch it and end within their poll period."""
-    psutil = pytest.importorskip("psutil")
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        p for p in (str(Path(__file__).resolve().parents[2]), os.environ.get("PYTHONPATH")) if p))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "gnt_slam.cli", "benchmark", "--worlds", "paper_corridor",
-         "--strategies", "gnt", "--seeds", "0", "--max-steps", "100000", "--workers", "1",
-         "--out", str(tmp_path / "bench")],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    main, workers = psutil.Process(proc.pid), []
-    try:
-        deadline = time.monotonic() + 120
-        while not workers:  # the forkserver's children are the workers
-            assert proc.poll() is None and time.monotonic() < deadline, "no worker started"
-            time.sleep(0.2)
-            workers = [c for p in main.children(recursive=True)
-                       if "forkserver" in " ".join(p.cmdline()) for c in p.children()]
-        time.sleep(1.0)  # the worker is past its initializer, into its run
-        proc.send_signal(signal.SIGTERM)
-        proc.wait(timeout=30)
-        _, alive = psutil.wait_procs(workers, timeout=15)
-        assert not alive, alive
-    finally:
-        for p in (main, *workers):
-            with contextlib.suppress(psutil.NoSuchProcess):
-                p.kill()
