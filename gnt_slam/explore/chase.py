@@ -103,7 +103,8 @@ def tour_order(candidates: list[Candidate], robot_xy: np.ndarray,
     if objective == "length":
         return [k - 1 for k in _two_opt(_greedy(D), lambda o: _path_m(D, o))]
     gains_m2 = np.ones(n) if gains_m2 is None else np.asarray(gains_m2, dtype=float)
-    w = np.concatenate([[0.0], gains_m2]) / max(float(gains_m2.sum()), 1e-12)  # the mean's
+    # each stop's share of the gain (node 0, the robot, has none)
+    w = np.concatenate([[0.0], gains_m2]) / max(float(gains_m2.sum()), 1e-12)
 
     def cost(order: list[int]) -> float:
         latency_m = _latency(D, w, order)
