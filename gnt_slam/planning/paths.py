@@ -177,22 +177,22 @@ class DistanceField:
         # (the same cells in the same order as in the whole square, so the same pick) ...
         hard = np.flatnonzero(~easy)
         half_n = int(np.ceil(0.5 * radius_m / grid.resolution_m)) + 1
-        cells[hard], found[hard], comfortable = self._snap_in_square(goals_xy[hard], radius_m,
-                                                                     half_n)
+        cells[hard], found[hard], comfortable = self._snap_in_square(
+            goals_xy[hard], own[hard], radius_m, half_n)
         # ... and with none there, the nearest reachable cell in the square of the radius
         rest = hard[~comfortable]
         cells[rest], found[rest], _ = self._snap_in_square(
-            goals_xy[rest], radius_m, int(np.ceil(radius_m / grid.resolution_m)))
+            goals_xy[rest], own[rest], radius_m, int(np.ceil(radius_m / grid.resolution_m)))
         return cells, found
 
-    def _snap_in_square(self, goals_xy: np.ndarray, radius_m: float, n: int
-                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`snap_goals` by the square of cells of half-side ``n`` round each goal: the
-        cells, which were found, and which of them are comfortable."""
+    def _snap_in_square(self, goals_xy: np.ndarray, own_rc: np.ndarray, radius_m: float,
+                        n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`snap_goals` by the square of cells of half-side ``n`` round each goal's own
+        cell ``own_rc``: the cells, which were found, and which of them are comfortable."""
         grid = self.grid
         dr, dc = np.mgrid[-n:n + 1, -n:n + 1]
         offsets = np.column_stack([dr.ravel(), dc.ravel()])
-        cells = grid.world_to_cell(goals_xy)[:, None, :] + offsets[None]  # (N, K, 2)
+        cells = own_rc[:, None, :] + offsets[None]  # (N, K, 2)
         flat = cells.reshape(-1, 2)
         inside = grid.in_bounds(flat)
         rc = np.where(inside[:, None], flat, 0)
