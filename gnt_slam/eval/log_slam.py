@@ -127,7 +127,8 @@ def occupancy_of(run: dict, config: GntSlamConfig) -> OccupancyGrid:
     slam = run["slam"]
     return OccupancyGrid.from_keyframes(slam.keyframes, config.planning,
                                         min(slam.max_range_m, config.slam.real_log.grid_range_m),
-                                        config.sim.robot.radius_m)
+                                        config.sim.robot.radius_m,
+                                        range_sigma_m=config.sim.laser.range_noise_std_m)
 
 
 def _write_outputs(folder: Path, run: dict, config: GntSlamConfig, metrics: dict,

@@ -75,7 +75,8 @@ class Mission:
         self.mapper = make_mapper(ex.mapping, config.slam, config.sim.laser.max_range_m)
         robot_radius_m = config.sim.robot.radius_m
         self.grid_builder = GridBuilder(
-            config.planning, config.sim.laser.max_range_m, robot_radius_m
+            config.planning, config.sim.laser.max_range_m, robot_radius_m,
+            range_sigma_m=config.sim.laser.range_noise_std_m,
         )
         self.detector = GapDetector(config.gaps, robot_radius_m)
         self.tracker = GapTracker(config.gaps, round_covariance=ex.round_covariance)

@@ -20,6 +20,7 @@ from gnt_slam.planning.raytrace import (
     keyframe_bounds,
     lattice_extent,
     mark_driven,
+    surface_join,
 )
 from gnt_slam.slam.base import Keyframe
 
@@ -30,9 +31,11 @@ class GridBuilder:
     """Keeps hit/pass counts and adds only new keyframes; rebuilds when the mapper rebuilt its
     map (loop closure moved the poses). The counts grow in chunks as the map extent grows."""
 
-    def __init__(self, planning_config: PlanningConfig, max_range_m: float, robot_radius_m: float):
+    def __init__(self, planning_config: PlanningConfig, max_range_m: float, robot_radius_m: float,
+                 range_sigma_m: float = 0.0):
         self.config = planning_config
         self.max_range_m = max_range_m
+        self.join = surface_join(planning_config, range_sigma_m)
         self.inflation_m = robot_radius_m + planning_config.inflation_margin_m
         self.lethal_m = robot_radius_m + planning_config.narrow_passage_margin_m
         self.robot_radius_m = robot_radius_m
@@ -124,9 +127,9 @@ class GridBuilder:
         self._dirty += [keyframe_bounds(was, self.max_range_m), now_bounds]
         res, step = self.config.grid_resolution_m, self.config.ray_step_cells
         accumulate_counts(self._hits, self._passes, self._origin_xy, res, was, self.max_range_m,
-                          step, sign=-1)
+                          step, sign=-1, join=self.join)
         accumulate_counts(self._hits, self._passes, self._origin_xy, res, now, self.max_range_m,
-                          step)
+                          step, join=self.join)
         np.maximum(self._hits, 0, out=self._hits)  # a cell edge rounded differently
         np.maximum(self._passes, 0, out=self._passes)
         for i in moved:
@@ -198,7 +201,7 @@ class GridBuilder:
         self._dirty.append(bounds)
         accumulate_counts(self._hits, self._passes, self._origin_xy,
                           self.config.grid_resolution_m, keyframes, self.max_range_m,
-                          self.config.ray_step_cells)
+                          self.config.ray_step_cells, join=self.join)
         # the driven path: from the last keyframe integrated (as it was integrated) through
         # the new ones
         poses_xy = [T[:2] for T in self._integrated_T[-1:]]

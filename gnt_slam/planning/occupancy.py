@@ -26,6 +26,7 @@ from gnt_slam.planning.raytrace import (
     keyframe_bounds,
     lattice_extent,
     mark_driven,
+    surface_join,
 )
 from gnt_slam.slam.base import Keyframe
 
@@ -85,8 +86,11 @@ class OccupancyGrid:
         planning_config: PlanningConfig,
         max_range_m: float,
         robot_radius_m: float,
+        range_sigma_m: float = 0.0,
     ) -> OccupancyGrid:
-        """Build the grid from scratch from every keyframe in its current pose estimate."""
+        """Build the grid from scratch from every keyframe in its current pose estimate
+        (``range_sigma_m``: the laser's range noise, for the wall between returns on one
+        surface, ``raytrace.surface_samples_xy``)."""
         res = planning_config.grid_resolution_m
         lo, hi = keyframe_bounds(keyframes, max_range_m)
         origin_xy, shape = lattice_extent(lo, hi, res, planning_config.grid_chunk_cells)
@@ -94,7 +98,8 @@ class OccupancyGrid:
         passes = np.zeros(shape, dtype=np.int32)
         driven = np.zeros(shape, dtype=bool)
         accumulate_counts(hits, passes, origin_xy, res, keyframes, max_range_m,
-                          planning_config.ray_step_cells)
+                          planning_config.ray_step_cells,
+                          join=surface_join(planning_config, range_sigma_m))
         mark_driven(driven, origin_xy, res, [kf.T_map_robot[:2] for kf in keyframes],
                     planning_config.driven_max_gap_m)
         state = state_from_counts(hits, passes, planning_config, driven)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from gnt_slam.geometry import sample_segments, transform_points
+from gnt_slam.geometry import polar_to_xy, sample_segments, transform_points
 from gnt_slam.slam.base import Keyframe
 
 _KEYFRAMES_PER_BATCH = 24  # bounds the memory of the sample arrays (~181 beams x 160 samples)
@@ -91,6 +93,57 @@ def _sampled_cells(origins_xy, dirs_xy, lengths_m, step_m, origin_xy, resolution
     return cells[1].astype(np.int64) * w + cells[0]
 
 
+@dataclass(frozen=True)
+class SurfaceJoin:
+    """When two consecutive returns of a scan lie on one surface (the adaptive breakpoint
+    detector of Borges & Aldon, "Line extraction in 2D range images for mobile robotics",
+    J. Intell. Robot. Syst. 40(3), 2004): they are at most
+    ``D_max = r_prev sin(dphi) / sin(lambda - dphi) + 3 sigma_r`` apart, the distance between
+    them on a wall seen at the worst incidence ``lambda`` plus the range noise."""
+
+    max_incidence_rad: float  # lambda: a wall seen more grazing than this may break
+    range_sigma_m: float  # sigma_r, the laser's range noise std
+
+
+def surface_join(planning_config, range_sigma_m: float) -> SurfaceJoin | None:
+    """The planning configuration's join (None: off), with the laser's range noise."""
+    lam_deg = planning_config.surface_max_incidence_deg
+    return SurfaceJoin(math.radians(lam_deg), range_sigma_m) if lam_deg > 0.0 else None
+
+
+def surface_samples_xy(kf: Keyframe, max_range_m: float, join: SurfaceJoin,
+                       spacing_m: float) -> np.ndarray:
+    """(M, 2) map-frame samples of the wall between consecutive returns of the keyframe's raw
+    scan that :class:`SurfaceJoin` puts on one surface. A wall seen at a
+    grazing angle is sampled a metre apart at 8 m; without the wall between its returns the
+    grid has holes in it that no beam looked through, and the unknown behind the wall joins
+    the space in front of it -- a frontier along the wall, and a gain counting the building's
+    never-observable outside (issue 12: nav2_depot, g4s_y2). A beam that saw through an
+    opening breaks the surface (its return lies far behind the wall), and a wall drawn across
+    an opening no beam looked through is cleared by the first beams that pass it (the counts:
+    occupied only while hits are a share of the observations)."""
+    scan = kf.scan
+    if scan is None or len(scan.ranges_m) < 2:
+        return np.zeros((0, 2))
+    ranges_m = np.asarray(scan.ranges_m, dtype=float)
+    angles_rad = np.asarray(scan.angles_rad, dtype=float)
+    with np.errstate(invalid="ignore"):
+        valid = scan.valid_mask() & (ranges_m <= max_range_m)
+    i = np.flatnonzero(valid[:-1] & valid[1:])
+    dphi = np.abs(angles_rad[i + 1] - angles_rad[i])
+    points = polar_to_xy(np.where(valid, ranges_m, 0.0), angles_rad)
+    points[:, 0] += scan.laser_offset_x_m
+    apart_m = np.hypot(*(points[i + 1] - points[i]).T)
+    lam = join.max_incidence_rad
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d_max = ranges_m[i] * np.sin(dphi) / np.sin(lam - dphi) + 3.0 * join.range_sigma_m
+    i = i[(dphi < lam) & (apart_m <= d_max) & (apart_m > spacing_m)]
+    if not len(i):
+        return np.zeros((0, 2))
+    samples = sample_segments(points[i], points[i + 1], spacing_m)
+    return transform_points(kf.T_map_robot, samples)
+
+
 def accumulate_counts(
     hits: np.ndarray,
     passes: np.ndarray,
@@ -100,9 +153,11 @@ def accumulate_counts(
     max_range_m: float,
     ray_step_cells: float,
     sign: int = 1,
+    join: SurfaceJoin | None = None,
 ) -> None:
     """Add (sign 1) or take away (sign -1) the keyframes' beam passes and point hits to or from
-    the (caller-owned) count arrays."""
+    the (caller-owned) count arrays; with ``join`` also a hit in each cell of the wall between
+    consecutive returns on one surface (:func:`surface_samples_xy`), once per keyframe."""
     shape = hits.shape
     n_cells = hits.size
     for start in range(0, len(keyframes), _KEYFRAMES_PER_BATCH):
@@ -119,6 +174,21 @@ def accumulate_counts(
             points_xy = points_xy[ranges <= max_range_m]
         cells = _flat_cells(points_xy, origin_xy, resolution_m, shape)
         hits += sign * np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
+        if join is not None:
+            hits += sign * _surface_hits(batch, origin_xy, resolution_m, shape, max_range_m,
+                                         join)
+
+
+def _surface_hits(keyframes: Sequence[Keyframe], origin_xy: np.ndarray, resolution_m: float,
+                  shape: tuple[int, int], max_range_m: float, join: SurfaceJoin) -> np.ndarray:
+    """int32 (H, W): per cell, the keyframes whose joined surfaces pass through it."""
+    n_cells = shape[0] * shape[1]
+    keys = [k * n_cells + _flat_cells(surface_samples_xy(kf, max_range_m, join,
+                                                         0.5 * resolution_m),
+                                      origin_xy, resolution_m, shape)
+            for k, kf in enumerate(keyframes)]
+    cells = np.unique(np.concatenate(keys)) % n_cells if keys else np.zeros(0, np.int64)
+    return np.bincount(cells, minlength=n_cells).reshape(shape).astype(np.int32)
 
 
 def mark_driven(driven: np.ndarray, origin_xy: np.ndarray, resolution_m: float,

@@ -293,3 +293,43 @@ def test_the_step_between_two_keyframes_is_cleared_in_the_incremental_grid(scene
     batch_rc = batch.world_to_cell(np.array([2.15, 2.0]))[0]
     assert grid.state[tuple(stray_rc)] == batch.state[tuple(batch_rc)] == FREE
     assert grid.traversable[tuple(stray_rc)]
+
+
+def _wall_cells(grid, x0_m, x1_m, y_m):
+    x = np.arange(x0_m, x1_m, 0.05)
+    cells = grid.world_to_cell(np.column_stack([x, np.full_like(x, y_m)]))
+    return grid.state[cells[:, 0], cells[:, 1]]
+
+
+def test_a_wall_seen_at_a_grazing_angle_is_drawn_without_holes(scene, planning_config):
+    """A wall 2 m beside the robot, seen to 7.7 m along it with 1 degree beams: its returns
+    lie up to half a metre apart, and without the join the cells between them stay unknown
+    (holes that join the unknown behind the wall to the free space in front: a frontier along
+    the wall). At 15-90 degrees of incidence every pair is on one surface (Borges & Aldon's
+    worst incidence: 10 degrees), so the wall is continuous."""
+    from gnt_slam.planning.frontiers import frontier_mask
+
+    wall = np.array([[-9.0, 2.05, 9.0, 2.05]])
+    kfs = scene.keyframes(wall, [(0.0, 0.0, 0.0)], n_beams=360)
+    joined = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    bare = OccupancyGrid.from_keyframes(
+        kfs, planning_config.model_copy(update={"surface_max_incidence_deg": 0.0}), 8.0, 0.2)
+    assert (_wall_cells(joined, 0.5, 7.5, 2.05) == OCCUPIED).all()
+    assert (_wall_cells(bare, 0.5, 7.5, 2.05) == UNKNOWN).sum() >= 10
+    for grid, edges in ((joined, False), (bare, True)):
+        rows = grid.world_to_cell(np.array([[0.0, 1.55], [0.0, 2.0]]))[:, 0]
+        cols = grid.world_to_cell(np.array([[1.0, 0.0], [7.0, 0.0]]))[:, 1]
+        in_front = np.s_[rows[0]:rows[1] + 1, cols[0]:cols[1] + 1]
+        assert frontier_mask(grid)[in_front].any() == edges
+
+
+def test_an_opening_a_beam_looked_through_is_not_walled_up(scene, planning_config):
+    """A 1 m doorway in that wall, a room behind it: the beams through it return from the room's
+    back wall, far behind the returns beside the door, so the surface breaks there and the
+    door's cells stay free."""
+    walls = np.array([[-9.0, 1.05, 2.0, 1.05], [3.0, 1.05, 9.0, 1.05], [-9.0, 3.05, 9.0, 3.05]])
+    kfs = scene.keyframes(walls, [(0.0, 0.0, 0.0)], n_beams=360)
+    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    assert (_wall_cells(grid, 2.2, 2.8, 1.05) == FREE).all()
+    assert (_wall_cells(grid, 0.5, 1.8, 1.05) == OCCUPIED).all()
+    assert (_wall_cells(grid, 3.2, 5.0, 1.05) == OCCUPIED).all()
