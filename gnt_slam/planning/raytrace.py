@@ -95,11 +95,13 @@ def _sampled_cells(origins_xy, dirs_xy, lengths_m, step_m, origin_xy, resolution
 
 @dataclass(frozen=True)
 class SurfaceJoin:
-    """When two consecutive returns of a scan lie on one surface (the adaptive breakpoint
-    detector of Borges & Aldon, "Line extraction in 2D range images for mobile robotics",
-    J. Intell. Robot. Syst. 40(3), 2004): they are at most
+    """When two consecutive returns of a scan lie on one surface: the adaptive breakpoint
+    detector of Borges & Aldon ("Line extraction in 2D range images for mobile robotics",
+    J. Intell. Robot. Syst. 40(3), 2004) puts them at most
     ``D_max = r_prev sin(dphi) / sin(lambda - dphi) + 3 sigma_r`` apart, the distance between
-    them on a wall seen at the worst incidence ``lambda`` plus the range noise."""
+    them on a wall seen at the worst incidence ``lambda`` plus the range noise; and the pairs
+    before and after are on it too, in the same direction within the noise
+    (:func:`surface_samples_xy`)."""
 
     max_incidence_rad: float  # lambda: a wall seen more grazing than this may break
     range_sigma_m: float  # sigma_r, the laser's range noise std
@@ -129,15 +131,26 @@ def surface_samples_xy(kf: Keyframe, max_range_m: float, join: SurfaceJoin,
     angles_rad = np.asarray(scan.angles_rad, dtype=float)
     with np.errstate(invalid="ignore"):
         valid = scan.valid_mask() & (ranges_m <= max_range_m)
-    i = np.flatnonzero(valid[:-1] & valid[1:])
-    dphi = np.abs(angles_rad[i + 1] - angles_rad[i])
     points = polar_to_xy(np.where(valid, ranges_m, 0.0), angles_rad)
     points[:, 0] += scan.laser_offset_x_m
-    apart_m = np.hypot(*(points[i + 1] - points[i]).T)
-    lam = join.max_incidence_rad
+    chord = np.diff(points, axis=0)  # pair k: returns k and k + 1
+    apart_m = np.hypot(chord[:, 0], chord[:, 1])
+    dphi = np.abs(np.diff(angles_rad))
+    lam, sigma_m = join.max_incidence_rad, join.range_sigma_m
     with np.errstate(divide="ignore", invalid="ignore"):
-        d_max = ranges_m[i] * np.sin(dphi) / np.sin(lam - dphi) + 3.0 * join.range_sigma_m
-    i = i[(dphi < lam) & (apart_m <= d_max) & (apart_m > spacing_m)]
+        d_max = ranges_m[:-1] * np.sin(dphi) / np.sin(lam - dphi) + 3.0 * sigma_m
+        on_one = valid[:-1] & valid[1:] & (dphi < lam) & (apart_m <= d_max)
+        # ... and the pair runs on in the direction of its neighbours: across a depth step
+        # (a notch's near edge in front of its back wall) the chord turns, on a wall it does
+        # not, within the direction noise of two chords, atan(3 sqrt(2) sigma / length)
+        slack = np.arctan(3.0 * math.sqrt(2.0) * sigma_m / np.maximum(apart_m, 1e-9))
+    turn = np.abs(np.arctan2(chord[:-1, 0] * chord[1:, 1] - chord[:-1, 1] * chord[1:, 0],
+                             (chord[:-1] * chord[1:]).sum(axis=1)))
+    straight = turn <= slack[:-1] + slack[1:]  # pairs k and k + 1 run on
+    k = np.arange(1, len(chord) - 1)
+    join_k = (on_one[k] & on_one[k - 1] & on_one[k + 1] & straight[k - 1] & straight[k]
+              & (apart_m[k] > spacing_m))
+    i = k[join_k]
     if not len(i):
         return np.zeros((0, 2))
     samples = sample_segments(points[i], points[i + 1], spacing_m)

@@ -306,16 +306,18 @@ def test_a_wall_seen_at_a_grazing_angle_is_drawn_without_holes(scene, planning_c
     lie up to half a metre apart, and without the join the cells between them stay unknown
     (holes that join the unknown behind the wall to the free space in front: a frontier along
     the wall). At 15-90 degrees of incidence every pair is on one surface (Borges & Aldon's
-    worst incidence: 10 degrees), so the wall is continuous."""
+    worst incidence: 10 degrees), so the wall is continuous up to its last pair of returns
+    (whose chord has no neighbour beyond to run on into)."""
     from gnt_slam.planning.frontiers import frontier_mask
 
     wall = np.array([[-9.0, 2.05, 9.0, 2.05]])
     kfs = scene.keyframes(wall, [(0.0, 0.0, 0.0)], n_beams=360)
-    joined = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    joined = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2, range_sigma_m=0.02)
     bare = OccupancyGrid.from_keyframes(
-        kfs, planning_config.model_copy(update={"surface_max_incidence_deg": 0.0}), 8.0, 0.2)
-    assert (_wall_cells(joined, 0.5, 7.5, 2.05) == OCCUPIED).all()
-    assert (_wall_cells(bare, 0.5, 7.5, 2.05) == UNKNOWN).sum() >= 10
+        kfs, planning_config.model_copy(update={"surface_max_incidence_deg": 0.0}), 8.0, 0.2,
+        range_sigma_m=0.02)
+    assert (_wall_cells(joined, 0.5, 7.1, 2.05) == OCCUPIED).all()
+    assert (_wall_cells(bare, 0.5, 7.1, 2.05) == UNKNOWN).sum() >= 10
     for grid, edges in ((joined, False), (bare, True)):
         rows = grid.world_to_cell(np.array([[0.0, 1.55], [0.0, 2.0]]))[:, 0]
         cols = grid.world_to_cell(np.array([[1.0, 0.0], [7.0, 0.0]]))[:, 1]
@@ -329,7 +331,26 @@ def test_an_opening_a_beam_looked_through_is_not_walled_up(scene, planning_confi
     door's cells stay free."""
     walls = np.array([[-9.0, 1.05, 2.0, 1.05], [3.0, 1.05, 9.0, 1.05], [-9.0, 3.05, 9.0, 3.05]])
     kfs = scene.keyframes(walls, [(0.0, 0.0, 0.0)], n_beams=360)
-    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2)
+    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2, range_sigma_m=0.02)
     assert (_wall_cells(grid, 2.2, 2.8, 1.05) == FREE).all()
     assert (_wall_cells(grid, 0.5, 1.8, 1.05) == OCCUPIED).all()
     assert (_wall_cells(grid, 3.2, 5.0, 1.05) == OCCUPIED).all()
+
+
+def test_a_depth_step_within_the_breakpoint_distance_is_not_walled_up(scene, planning_config):
+    """A plate 0.4 m in front of a back wall: past the plate's end the next beam returns from
+    the back wall, close enough for the breakpoint distance alone to join the two, which
+    would wall up the notch behind the plate's end. The chord turns there (along the plate,
+    then back towards the wall), so the pair is not joined."""
+    walls = np.array([[3.65, 0.25, 3.65, 2.0], [4.05, -3.0, 4.05, 3.0]])
+    kfs = scene.keyframes(walls, [(0.0, 0.0, 0.0)], n_beams=360)
+    p = kfs[0].points_robot_xy
+    end = p[(np.abs(p[:, 0] - 3.65) < 1e-6)][np.argmin(p[np.abs(p[:, 0] - 3.65) < 1e-6, 1])]
+    wall = p[(np.abs(p[:, 0] - 4.05) < 1e-6) & (p[:, 1] < end[1])]
+    nxt = wall[np.argmax(wall[:, 1])]  # the back wall's return of the next beam down
+    r = float(np.hypot(*end))
+    d_max = r * np.sin(np.radians(1.0)) / np.sin(np.radians(9.0)) + 0.06
+    assert np.hypot(*(nxt - end)) <= d_max  # the breakpoint distance alone joins them
+    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2, range_sigma_m=0.02)
+    notch_rc = grid.world_to_cell(0.5 * (end + nxt).reshape(1, 2))[0]
+    assert grid.state[tuple(notch_rc)] != OCCUPIED
