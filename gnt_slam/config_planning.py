@@ -30,9 +30,10 @@ class PlanningConfig(_Section):
     grid_chunk_cells: int = Field(64, ge=8)  # the grid grows in chunks of this many cells
     fill_free_holes: bool = True  # close one-cell unknown holes between diverging beams
     # consecutive returns of a scan on one surface are joined by a wall in the grid (the
-    # adaptive breakpoint detector's worst incidence lambda, Borges & Aldon 2004: their
-    # 10 degrees; planning/raytrace.SurfaceJoin); 0: returns only, a grazing wall full of holes
-    surface_max_incidence_deg: float = Field(10.0, ge=0.0, lt=90.0)
+    # adaptive breakpoint detector's worst incidence lambda, Borges & Aldon 2004, whose value is
+    # 10 degrees; planning/raytrace.SurfaceJoin); 0, the default: returns only. Off because on
+    # the real plans two of 36 runs then ended stuck (README, "A wall between its returns")
+    surface_max_incidence_deg: float = Field(0.0, ge=0.0, lt=90.0)
     # the cells the robot's centre drove through are free and traversable (occupancy.py); the
     # step between two keyframes farther apart than this is not drawn (its way is unknown)
     driven_max_gap_m: float = Field(1.0, gt=0.0)

@@ -295,6 +295,11 @@ def test_the_step_between_two_keyframes_is_cleared_in_the_incremental_grid(scene
     assert grid.traversable[tuple(stray_rc)]
 
 
+def _joining(planning_config):
+    """The configuration with the join on, at Borges & Aldon's worst incidence."""
+    return planning_config.model_copy(update={"surface_max_incidence_deg": 10.0})
+
+
 def _wall_cells(grid, x0_m, x1_m, y_m):
     x = np.arange(x0_m, x1_m, 0.05)
     cells = grid.world_to_cell(np.column_stack([x, np.full_like(x, y_m)]))
@@ -312,7 +317,8 @@ def test_a_wall_seen_at_a_grazing_angle_is_drawn_without_holes(scene, planning_c
 
     wall = np.array([[-9.0, 2.05, 9.0, 2.05]])
     kfs = scene.keyframes(wall, [(0.0, 0.0, 0.0)], n_beams=360)
-    joined = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2, range_sigma_m=0.02)
+    joined = OccupancyGrid.from_keyframes(kfs, _joining(planning_config), 8.0, 0.2,
+                                          range_sigma_m=0.02)
     bare = OccupancyGrid.from_keyframes(
         kfs, planning_config.model_copy(update={"surface_max_incidence_deg": 0.0}), 8.0, 0.2,
         range_sigma_m=0.02)
@@ -331,7 +337,8 @@ def test_an_opening_a_beam_looked_through_is_not_walled_up(scene, planning_confi
     door's cells stay free."""
     walls = np.array([[-9.0, 1.05, 2.0, 1.05], [3.0, 1.05, 9.0, 1.05], [-9.0, 3.05, 9.0, 3.05]])
     kfs = scene.keyframes(walls, [(0.0, 0.0, 0.0)], n_beams=360)
-    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2, range_sigma_m=0.02)
+    grid = OccupancyGrid.from_keyframes(kfs, _joining(planning_config), 8.0, 0.2,
+                                        range_sigma_m=0.02)
     assert (_wall_cells(grid, 2.2, 2.8, 1.05) == FREE).all()
     assert (_wall_cells(grid, 0.5, 1.8, 1.05) == OCCUPIED).all()
     assert (_wall_cells(grid, 3.2, 5.0, 1.05) == OCCUPIED).all()
@@ -351,6 +358,7 @@ def test_a_depth_step_within_the_breakpoint_distance_is_not_walled_up(scene, pla
     r = float(np.hypot(*end))
     d_max = r * np.sin(np.radians(1.0)) / np.sin(np.radians(9.0)) + 0.06
     assert np.hypot(*(nxt - end)) <= d_max  # the breakpoint distance alone joins them
-    grid = OccupancyGrid.from_keyframes(kfs, planning_config, 8.0, 0.2, range_sigma_m=0.02)
+    grid = OccupancyGrid.from_keyframes(kfs, _joining(planning_config), 8.0, 0.2,
+                                        range_sigma_m=0.02)
     notch_rc = grid.world_to_cell(0.5 * (end + nxt).reshape(1, 2))[0]
     assert grid.state[tuple(notch_rc)] != OCCUPIED
