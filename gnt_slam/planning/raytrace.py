@@ -5,11 +5,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gnt_slam.geometry import polar_to_xy, sample_segments, transform_points
 from gnt_slam.slam.base import Keyframe
+
+if TYPE_CHECKING:
+    from gnt_slam.config import PlanningConfig
 
 _KEYFRAMES_PER_BATCH = 24  # bounds the memory of the sample arrays (~181 beams x 160 samples)
 
@@ -107,7 +111,7 @@ class SurfaceJoin:
     range_sigma_m: float  # sigma_r, the laser's range noise std
 
 
-def surface_join(planning_config, range_sigma_m: float) -> SurfaceJoin | None:
+def surface_join(planning_config: PlanningConfig, range_sigma_m: float) -> SurfaceJoin | None:
     """The planning configuration's join (None: off), with the laser's range noise."""
     lam_deg = planning_config.surface_max_incidence_deg
     return SurfaceJoin(math.radians(lam_deg), range_sigma_m) if lam_deg > 0.0 else None
@@ -116,14 +120,15 @@ def surface_join(planning_config, range_sigma_m: float) -> SurfaceJoin | None:
 def surface_samples_xy(kf: Keyframe, max_range_m: float, join: SurfaceJoin,
                        spacing_m: float) -> np.ndarray:
     """(M, 2) map-frame samples of the wall between consecutive returns of the keyframe's raw
-    scan that :class:`SurfaceJoin` puts on one surface. A wall seen at a
-    grazing angle is sampled a metre apart at 8 m; without the wall between its returns the
-    grid has holes in it that no beam looked through, and the unknown behind the wall joins
-    the space in front of it -- a frontier along the wall, and a gain counting the building's
-    never-observable outside (issue 12: nav2_depot, g4s_y2). A beam that saw through an
-    opening breaks the surface (its return lies far behind the wall), and a wall drawn across
-    an opening no beam looked through is cleared by the first beams that pass it (the counts:
-    occupied only while hits are a share of the observations)."""
+    scan that :class:`SurfaceJoin` puts on one surface. A wall seen at a grazing angle is
+    sampled a metre apart at 8 m; without the wall between its returns the grid has holes in
+    it that no beam looked through, and the unknown behind the wall joins the space in front
+    of it -- a frontier along the wall, and a gain counting the building's never-observable
+    outside (issue 12: g4s_y2 seed 2). A beam that saw through an opening breaks the surface
+    (its return lies far behind the wall), and a wall drawn across an opening no beam looked
+    through is cleared by the beams that pass it later (the counts: occupied only while hits
+    are a share of the observations). Off by default (``planning.surface_max_incidence_deg``;
+    README, "A wall between its returns")."""
     scan = kf.scan
     if scan is None or len(scan.ranges_m) < 2:
         return np.zeros((0, 2))
