@@ -24,14 +24,27 @@ from gnt_slam.gnt.operations import ROOT, leaves_of, node_attrs
 def structure_problems(graph: nx.DiGraph) -> list[str]:
     """Invariant 3: a tree rooted at ROOT, every non-root node with one parent."""
     problems = []
-    if ROOT not in graph or graph.in_degree(ROOT) != 0:
+    pred, succ = graph._pred, graph._succ  # networkx's own dicts: no view per node
+    if ROOT not in graph or len(pred[ROOT]) != 0:
         problems.append("root missing or has a parent")
-    multi = [n for n in graph.nodes if n != ROOT and graph.in_degree(n) != 1]
+    multi = [n for n, parents in pred.items() if n != ROOT and len(parents) != 1]
     if multi:
         problems.append(f"nodes without exactly one parent: {multi}")
-    if not problems and not nx.is_arborescence(graph):
+    if not problems and _count_from_root(succ) != len(graph):
         problems.append("graph is not a tree rooted at the root")
     return problems
+
+
+def _count_from_root(succ: dict) -> int:
+    """Nodes reached from ROOT, when every other node has one parent and ROOT none: then no
+    path from ROOT enters a cycle (it would need a node with two parents), so the walk needs
+    no visited set, and the graph is a tree rooted at ROOT exactly when it reaches every
+    node (a cycle's nodes have their parents in the cycle)."""
+    count, stack = 0, [ROOT]
+    while stack:
+        count += 1
+        stack.extend(succ[stack.pop()])
+    return count
 
 
 def is_cyclic_rotation(a: list[int], b: list[int]) -> bool:
@@ -108,9 +121,16 @@ def _parent(graph: nx.DiGraph, node) -> object:
 
 
 def _refresh_internal_primitive(graph: nx.DiGraph) -> None:
-    """Inner nodes' flags summarise their leaves (a node left childless keeps its flag)."""
-    for n in graph.nodes:
-        if n != ROOT and graph.out_degree(n) > 0:
-            graph.nodes[n]["primitive"] = all(
-                graph.nodes[leaf]["primitive"] for leaf in leaves_of(graph, n)
-            )
+    """Inner nodes' flags summarise their leaves (a node left childless keeps its flag): one
+    pass, children before parents, each inner node's flag from its children's (a leaf's own,
+    an inner child's summary), the same as from all the leaves under it."""
+    succ, attrs = graph._succ, graph._node
+    for top in [n for n, parents in graph._pred.items() if not parents]:
+        order, stack = [], [top]
+        while stack:  # pre-order: a parent before its children
+            n = stack.pop()
+            order.append(n)
+            stack.extend(succ[n])
+        for n in reversed(order):
+            if n != ROOT and succ[n]:
+                attrs[n]["primitive"] = all(attrs[k]["primitive"] for k in succ[n])

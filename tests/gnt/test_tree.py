@@ -301,3 +301,21 @@ def test_repair_rehomes_a_lost_unexplored_subtree_instead_of_dropping_it(scripte
     assert tree.repairs == 1
     assert 5 in tree.graph and {1, 2} <= set(nx.descendants(tree.graph, 5))
     assert set(kids(tree)) == {3, 4} and tree.non_primitive_leaves()
+
+
+def test_structure_problems_name_each_broken_invariant():
+    """Invariant 3 on hand-made graphs: a tree passes; a second parent, a parent of the root
+    and a cycle hanging off nothing are each reported."""
+    from gnt_slam.gnt.repair import structure_problems
+
+    tree = nx.DiGraph([(ROOT, 1), (ROOT, 2), (2, 3), (2, 4)])
+    assert structure_problems(tree) == []
+    two_parents = tree.copy()
+    two_parents.add_edge(1, 4)
+    assert "exactly one parent" in structure_problems(two_parents)[0]
+    root_parent = tree.copy()
+    root_parent.add_edge(3, ROOT)
+    assert "root" in structure_problems(root_parent)[0]
+    detached_cycle = tree.copy()
+    detached_cycle.add_edges_from([(7, 8), (8, 7)])
+    assert structure_problems(detached_cycle) == ["graph is not a tree rooted at the root"]
