@@ -88,7 +88,6 @@ class HiddenRegionJudge:
         # a few centimetres of filter motion or robot travel do not change what a gap hides:
         # the key is quantised (half a grid cell for the gap, a quarter metre for the robot)
         q_gap, q_robot = 0.5 * grid.resolution_m, 0.25
-        key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
         latest = self._latest.get(gap.id)
         if (latest is not None and latest[0] == grid.version
                 and float(np.hypot(*(gap.mean_xy - latest[1]))) <= q_robot):
@@ -96,6 +95,7 @@ class HiddenRegionJudge:
             # robot's few decimetres between two keyframes move the shadow's edge, not
             # what lies in it)
             return latest[2]
+        key = (gap.id, *np.round(gap.mean_xy / q_gap), *np.round(from_xy[:2] / q_robot))
         hit = self._cache.get(key)
         inputs = (*gap.mean_xy, *from_xy[:2])
         judged = None

@@ -30,11 +30,13 @@ def neighbourhood_covariance(points_xy: np.ndarray) -> np.ndarray:
 
 
 def shape_covariance(cov: np.ndarray, major_scale: float, floor_m2: float) -> np.ndarray:
-    """eq. (5): Gamma = V D Lambda V^T with Lambda floored and the largest axis scaled by D."""
+    """eq. (5): Gamma = V D Lambda V^T with Lambda floored and the largest axis scaled by D;
+    ``cov`` one 2 x 2 matrix or a stack (..., 2, 2), each shaped on its own (a stack is one
+    LAPACK call per matrix, the same numbers as one at a time)."""
     lam, V = np.linalg.eigh(cov)  # ascending eigenvalues
     lam = np.maximum(lam, floor_m2)
-    lam[-1] *= major_scale  # D exaggerates the major axis
-    return (V * lam) @ V.T
+    lam[..., -1] *= major_scale  # D exaggerates the major axis
+    return (V * lam[..., None, :]) @ np.swapaxes(V, -1, -2)
 
 
 def gamma(
@@ -46,10 +48,31 @@ def gamma(
     floor_m2: float,
 ) -> np.ndarray:
     """Gamma(g, m) of eqs. (5)-(6) from the open3d hybrid kd-tree search of the point map."""
-    neighbours_xy = point_map.neighbours(np.asarray(gap_xy, dtype=float), n, radius_m)
-    if len(neighbours_xy) < MIN_NEIGHBOURS:
-        return np.eye(2) * max(radius_m**2 / 4.0, floor_m2)  # uniform disc: var = R^2 / 4
-    return shape_covariance(neighbourhood_covariance(neighbours_xy), major_scale, floor_m2)
+    return gammas(point_map, np.reshape(gap_xy, (1, 2)), n, radius_m, major_scale, floor_m2)[0]
+
+
+def gammas(
+    point_map: PointMap,
+    gaps_xy: np.ndarray,
+    n: int,
+    radius_m: float,
+    major_scale: float,
+    floor_m2: float,
+) -> np.ndarray:
+    """:func:`gamma` of (T, 2) gaps at once (T, 2, 2): a kd-tree search and a neighbourhood
+    covariance per gap, one eigendecomposition of the stack."""
+    gaps_xy = np.asarray(gaps_xy, dtype=float).reshape(-1, 2)
+    out = np.empty((len(gaps_xy), 2, 2))
+    out[:] = np.eye(2) * max(radius_m**2 / 4.0, floor_m2)  # uniform disc: var = R^2 / 4
+    shaped, covs = [], []
+    for k, xy in enumerate(gaps_xy):
+        neighbours_xy = point_map.neighbours(xy, n, radius_m)
+        if len(neighbours_xy) >= MIN_NEIGHBOURS:
+            shaped.append(k)
+            covs.append(neighbourhood_covariance(neighbours_xy))
+    if shaped:
+        out[shaped] = shape_covariance(np.array(covs), major_scale, floor_m2)
+    return out
 
 
 def round_like(gamma_m2: np.ndarray) -> np.ndarray:

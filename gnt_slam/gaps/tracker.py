@@ -36,7 +36,7 @@ from gnt_slam.gaps.association import (
     nearest_neighbour_pairs,
     side_compatible,
 )
-from gnt_slam.gaps.gamma import gamma, round_like
+from gnt_slam.gaps.gamma import gammas, round_like
 from gnt_slam.gaps.types import EventKind, GapDetection, GapEvent, Side, TrackedGap
 from gnt_slam.slam.point_map import PointMap
 
@@ -116,11 +116,11 @@ class GapTracker:
 
     def _predict(self, point_map: PointMap) -> None:
         cfg = self.config
-        for track in self.tracks:
-            G = gamma(
-                point_map, track.kf.x, cfg.knn_n, cfg.knn_radius_m, cfg.gamma_major_scale,
-                cfg.gamma_floor_m2,
-            )
+        if not self.tracks:
+            return
+        G_all = gammas(point_map, np.array([t.kf.x for t in self.tracks]), cfg.knn_n,
+                       cfg.knn_radius_m, cfg.gamma_major_scale, cfg.gamma_floor_m2)
+        for track, G in zip(self.tracks, G_all, strict=True):
             track.gamma_m2 = round_like(G) if self.round_covariance else G
             track.kf.predict(Q=track.gamma_m2)  # P = P + Gamma (F = I)
 

@@ -6,7 +6,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gnt_slam.config import GapConfig
-from gnt_slam.gaps.gamma import gamma, major_axis, round_like, shape_covariance
+from gnt_slam.gaps.gamma import (
+    MIN_NEIGHBOURS,
+    gamma,
+    gammas,
+    major_axis,
+    neighbourhood_covariance,
+    round_like,
+    shape_covariance,
+)
 from gnt_slam.gaps.types import Side
 from gnt_slam.gaps.visibility import GapDetector
 from gnt_slam.slam.point_map import PointMap
@@ -71,3 +79,19 @@ def test_round_like_keeps_trace_and_drops_shape():
     Gr = round_like(G)
     assert np.trace(Gr) == pytest.approx(np.trace(G))
     assert Gr[0, 1] == 0.0 and Gr[0, 0] == Gr[1, 1]
+
+
+def test_gammas_of_many_gaps_are_each_gaps_own_to_the_bit():
+    """The tracker's batch: the same numbers as eqs. (5)-(6) one gap at a time, a gap in
+    sparse map included (the uniform disc)."""
+    rng = np.random.default_rng(3)
+    point_map = PointMap(np.vstack([rng.uniform(0.0, 4.0, (300, 2)), [[9.0, 9.0]]]))
+    gaps_xy = np.vstack([rng.uniform(0.0, 4.0, (12, 2)), [[9.0, 9.0]]])
+    one_by_one = []
+    for xy in gaps_xy:
+        nb = point_map.neighbours(xy, N, 0.5)
+        one_by_one.append(shape_covariance(neighbourhood_covariance(nb), 2.0, 1e-4)
+                          if len(nb) >= MIN_NEIGHBOURS else np.eye(2) * 0.5**2 / 4.0)
+    batch = gammas(point_map, gaps_xy, N, 0.5, 2.0, 1e-4)
+    assert np.array_equal(batch, np.array(one_by_one))
+    assert np.array_equal(batch[-1], np.eye(2) * 0.0625)
