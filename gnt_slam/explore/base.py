@@ -23,7 +23,8 @@ class DecisionContext:
     grid: OccupancyGrid
     nav_status: NavStatus
     path_cost: Callable[[np.ndarray], np.ndarray]  # xy (N, 2) -> path lengths (N,) [m], inf:
-    # unreachable
+    # unreachable; from the robot's pose at the first decision on this grid (priced once per
+    # map, Mission._pricing_pose)
     dist_field: Callable[[], DistanceField]  # Dijkstra field from the robot (lazy, cached)
     is_blacklisted: Callable[[np.ndarray], bool]  # goals the navigator gave up on
     forgive_blacklist: Callable[[], bool] = lambda: False  # one more chance for each (once)

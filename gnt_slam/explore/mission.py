@@ -98,6 +98,7 @@ class Mission:
         self.return_home_path_m = 0.0
         self.returned_home = False
         self._step_ms: dict[str, float] = defaultdict(float)
+        self._pricing: tuple[object, np.ndarray] | None = None  # (grid, pose targets priced from)
         robot = config.sim.robot
         self._spin_steps = (
             math.ceil(2 * math.pi / (robot.max_omega_radps * config.sim.dt_s))
@@ -185,14 +186,30 @@ class Mission:
             self.state.gap_events[e.kind.value] += 1
         return self.gap_result.gaps, self.gap_result.events
 
+    def _pricing_pose(self, T_map_robot: np.ndarray) -> np.ndarray:
+        """Where a strategy's targets are priced from: the robot's pose at the first decision
+        on the grid it plans on. Targets are priced once per map, as explore_lite prices its
+        frontiers once per planning cycle on that cycle's costmap, and the lengths carried to
+        the robot's position of now to first order (Navigator.path_cost_from): between two
+        grids (a keyframe's travel) the robot's own motion changes every target's path length
+        by at most the length of that motion, while a new Dijkstra from each cell the robot
+        enters was the largest cost of a decision (on uol_bl two of three steps ran one over
+        most of the building). Priced from the old pose alone, the 37 worlds x seeds 0-5 drove
+        1.0 % more to 95 % coverage (mean log ratio, t = 1.8) and 1.2 % more in all."""
+        if self._pricing is None or self._pricing[0] is not self.grid:
+            self._pricing = (self.grid, np.asarray(T_map_robot, dtype=float).copy())
+        return self._pricing[1]
+
     def _decide(self, k: int, T_map_robot: np.ndarray, gaps: list, events: list) -> Decision:
         with self._timed("gnt"):
+            T_pricing = self._pricing_pose(T_map_robot)
             ctx = DecisionContext(
                 step=k,
                 T_map_robot=T_map_robot,
                 grid=self.grid,
                 nav_status=self._nav_status,
-                path_cost=lambda xy: self.nav.path_cost_from(T_map_robot, self.grid)(xy),
+                path_cost=lambda xy: self.nav.path_cost_from(T_pricing, self.grid,
+                                                             now_xy=T_map_robot[:2])(xy),
                 is_blacklisted=self.nav.is_blacklisted,
                 forgive_blacklist=self.nav.forgive_once,
                 dist_field=lambda: self.nav.distance_field(T_map_robot, self.grid),

@@ -22,6 +22,10 @@ from gnt_slam.planning.safety import admissible_command
 
 log = logging.getLogger(__name__)
 
+# [m] how far along a path its heading at the start is read (path_cost_from): ten planning
+# cells of 0.1 m, past the 45-degree steps of the 8-neighbour graph's first cells
+HEADING_LEAD_M = 1.0
+
 
 class NavStatus(StrEnum):
     IDLE = "idle"  # no goal
@@ -132,14 +136,27 @@ class Navigator:
         self._fields[(cell, limit)] = field
         return field
 
-    def path_cost_from(self, T_map_robot: np.ndarray, grid: OccupancyGrid) -> Callable:
+    def path_cost_from(self, T_map_robot: np.ndarray, grid: OccupancyGrid,
+                       now_xy: np.ndarray | None = None) -> Callable:
         """xy (N, 2) -> path lengths (N,) [m] from the robot (inf if unreachable); targets in
         unknown or inflated cells are snapped as goals are (snap distance added). The Dijkstra
         first runs only to ``local_field_cost`` (the targets a strategy weighs are mostly
         within sensor reach: the cost follows the robot's surroundings, not the building);
-        targets beyond it get the full field, computed once."""
+        targets beyond it get the full field, computed once.
+
+        ``now_xy``: the robot has moved from ``T_map_robot`` to there since (a few centimetres
+        to a keyframe's travel), and the lengths are carried to it to first order: a path
+        length changes with its start's displacement d by -u . d, u the direction in which the
+        path leaves the start (the derivative of a geodesic distance with respect to its
+        endpoint is the geodesic's unit tangent there, the eikonal equation |grad T| = 1),
+        and never below the straight line from the robot. Without it a target the robot has
+        just driven past would keep the length it had from behind."""
         radius_m = self.config.goal_snap_radius_m
         fields = [self.distance_field(T_map_robot, grid, limit=self.config.local_field_cost)]
+        moved_xy = None if now_xy is None else (
+            np.asarray(now_xy, dtype=float)[:2] - np.asarray(T_map_robot, dtype=float)[:2])
+        if moved_xy is not None and not moved_xy.any():
+            moved_xy = None
 
         def costs_in(field: DistanceField, xy: np.ndarray) -> np.ndarray:
             cells, found = field.snap_goals(xy, radius_m)
@@ -147,6 +164,10 @@ class Navigator:
             snap_m = np.hypot(*(grid.cell_to_world(cells) - xy).T)
             k = np.flatnonzero(found)
             out[k] = field.lengths_to_cells(cells[k]) + snap_m[k]
+            if moved_xy is not None and len(k):
+                heading = field.headings(cells[k], HEADING_LEAD_M)
+                straight_m = np.hypot(*(xy[k] - (field.start_xy + moved_xy)).T)
+                out[k] = np.maximum(out[k] - heading @ moved_xy, straight_m)
             return out
 
         def costs(xy) -> np.ndarray:

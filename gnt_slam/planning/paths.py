@@ -130,9 +130,43 @@ class DistanceField:
         if self.start_rc is None:
             return out
         cells_rc = self._graph.cells_rc
-        lengths = _tree_lengths_m(self._pred, cells_rc, self.grid.resolution_m) + self._escape_m
         reached = np.isfinite(self.cost[cells_rc[:, 0], cells_rc[:, 1]])
-        out[cells_rc[reached, 0], cells_rc[reached, 1]] = lengths[reached]
+        out[cells_rc[reached, 0], cells_rc[reached, 1]] = self._node_length_m[reached]
+        return out
+
+    @cached_property
+    def _node_length_m(self) -> np.ndarray:
+        """Per graph node: the geometric length [m] from the start along the path tree."""
+        return (_tree_lengths_m(self._pred, self._graph.cells_rc, self.grid.resolution_m)
+                + self._escape_m)
+
+    def headings(self, cells_rc: np.ndarray, lead_m: float) -> np.ndarray:
+        """(N, 2) unit directions in which the paths to reached cells [row, col] (N, 2) leave
+        the start: towards the path's last cell within ``lead_m`` of it along the path (the
+        cell itself when nearer; zero when that cell is the start's own). All nodes' lead cells
+        come from one pointer-jumping pass over the path tree (cached per ``lead_m``)."""
+        cells_rc = np.asarray(cells_rc).reshape(-1, 2)
+        out = np.zeros((len(cells_rc), 2))
+        if self.start_rc is None or len(cells_rc) == 0:
+            return out
+        leads = self.__dict__.setdefault("_leads", {})
+        if lead_m not in leads:
+            n = len(self._pred)
+            own = np.arange(n, dtype=np.int32)
+            ptr = np.where((self._node_length_m > lead_m) & (self._pred >= 0), self._pred, own)
+            while True:  # a node beyond lead_m points up its path until it is within it
+                up = ptr[ptr]
+                if np.array_equal(up, ptr):
+                    break
+                ptr = up
+            leads[lead_m] = ptr
+        graph = self._graph
+        nodes = graph.node_of[(cells_rc[:, 0] + 1) * graph._stride + cells_rc[:, 1] + 1]
+        lead_xy = self.grid.cell_to_world(graph.cells_rc[leads[lead_m][nodes]])
+        d_xy = lead_xy - self.start_xy
+        norm = np.hypot(d_xy[:, 0], d_xy[:, 1])
+        moving = norm > 1e-9
+        out[moving] = d_xy[moving] / norm[moving, None]
         return out
 
     @property

@@ -201,3 +201,27 @@ def test_replan_on_a_cut_field_gives_the_full_fields_path(scene, planning_config
     assert field.limit == (np.inf if limit == 4.0 else limit)
     np.testing.assert_array_equal(goal_rc, full_rc)
     np.testing.assert_array_equal(field.path_to_cell(goal_rc), full.path_to_cell(full_rc))
+
+
+def test_path_lengths_carried_to_the_robots_new_position(scene, planning_config, robot_config):
+    """Priced from an old pose, carried to the robot's position of now by the heading of each
+    path at the start: within a cell of a fresh Dijkstra, where the old lengths are off by the
+    robot's displacement for targets ahead and behind; the path round the wall leaves north."""
+    grid = _walled_room_grid(scene, planning_config)
+    nav = Navigator(planning_config, robot_config)
+    old_T, now_xy = np.array([2.0, 2.0, 0.0]), np.array([2.4, 2.0])
+    goals_xy = np.array([[4.5, 2.0], [0.6, 2.0], [2.0, 6.0], [8.0, 2.0]])
+    fresh = nav.path_cost_from(np.array([*now_xy, 0.0]), grid)(goals_xy)
+    stale = nav.path_cost_from(old_T, grid)(goals_xy)
+    carried = nav.path_cost_from(old_T, grid, now_xy=now_xy)(goals_xy)
+    res_m, moved_m = planning_config.grid_resolution_m, 0.4
+    assert np.abs(carried - fresh)[:2].max() <= res_m  # ahead and behind: to the first order
+    assert np.abs(stale - fresh)[:2].min() >= 0.3
+    # across the motion the 8-neighbour graph's lengths (octile, not Euclidean) differ more
+    assert np.abs(carried - fresh).max() <= 0.5 * moved_m + res_m
+    assert np.array_equal(nav.path_cost_from(old_T, grid, now_xy=old_T[:2])(goals_xy), stale)
+    field = nav.distance_field(old_T, grid)
+    cells = grid.world_to_cell(goals_xy)
+    heading = field.headings(cells, 1.0)
+    assert heading[0] @ [1.0, 0.0] > 0.95 and heading[1] @ [-1.0, 0.0] > 0.95
+    assert heading[3][1] > 0.7  # round the divider's far end: away north first
