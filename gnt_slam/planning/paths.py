@@ -73,7 +73,11 @@ class GridGraph:
         self.csr = sparse.csr_matrix((wt.ravel(), nb.ravel(), indptr), shape=(n, n))
 
     def node(self, cell_rc) -> int:
-        return int(self.node_of[(cell_rc[0] + 1) * self._stride + cell_rc[1] + 1])
+        return int(self.nodes(np.reshape(cell_rc, (1, 2)))[0])
+
+    def nodes(self, cells_rc: np.ndarray) -> np.ndarray:
+        """Node ids of cells [row, col] (N, 2); -1 where a cell is not traversable."""
+        return self.node_of[(cells_rc[:, 0] + 1) * self._stride + cells_rc[:, 1] + 1]
 
 
 def _tree_lengths_m(pred: np.ndarray, cells_rc: np.ndarray, resolution_m: float) -> np.ndarray:
@@ -109,6 +113,7 @@ class DistanceField:
         self._graph = graph
         self._pred = np.zeros(0, dtype=np.int32)
         self._escape_m = np.zeros(0)  # per graph node: start -> the source it grew from [m]
+        self._leads: dict[float, np.ndarray] = {}  # per lead_m: each node's lead node
         if self.start_rc is None:
             log.debug("no traversable cell within %.2f m of %s", config.escape_radius_m,
                       self.start_xy)
@@ -149,7 +154,7 @@ class DistanceField:
         out = np.zeros((len(cells_rc), 2))
         if self.start_rc is None or len(cells_rc) == 0:
             return out
-        leads = self.__dict__.setdefault("_leads", {})
+        leads = self._leads
         if lead_m not in leads:
             n = len(self._pred)
             own = np.arange(n, dtype=np.int32)
@@ -160,9 +165,8 @@ class DistanceField:
                     break
                 ptr = up
             leads[lead_m] = ptr
-        graph = self._graph
-        nodes = graph.node_of[(cells_rc[:, 0] + 1) * graph._stride + cells_rc[:, 1] + 1]
-        lead_xy = self.grid.cell_to_world(graph.cells_rc[leads[lead_m][nodes]])
+        nodes = self._graph.nodes(cells_rc)
+        lead_xy = self.grid.cell_to_world(self._graph.cells_rc[leads[lead_m][nodes]])
         d_xy = lead_xy - self.start_xy
         norm = np.hypot(d_xy[:, 0], d_xy[:, 1])
         moving = norm > 1e-9
