@@ -266,6 +266,10 @@ class ExploreConfig(_Section):
     mapping: str = Field("slam", pattern="^(slam|odometry|ground-truth)$")
     round_covariance: bool = False  # ablation: Gamma replaced by a fixed round covariance
     look_around: bool = True  # turn once on the spot before choosing the first goal
+    # price a strategy's targets once per map, carried to the robot's position to first order
+    # (Mission._pricing_pose), instead of a Dijkstra from every cell the robot enters: GNT's
+    # stage -13 % on nine real plans, but their path to 95 % +3.9 % (t 2.2): off
+    price_once_per_map: bool = False
     coverage_resolution_m: float = Field(0.05, gt=0.0)
     # the evaluation's coverage raster of the whole true world must fit this [MiB]; a bigger
     # world is refused with a WorldError before anything is allocated

@@ -195,7 +195,12 @@ class Mission:
         by at most the length of that motion, while a new Dijkstra from each cell the robot
         enters was the largest cost of a decision (on uol_bl two of three steps ran one over
         most of the building). Priced from the old pose alone, the 37 worlds x seeds 0-5 drove
-        1.0 % more to 95 % coverage (mean log ratio, t = 1.8) and 1.2 % more in all."""
+        1.0 % more to 95 % coverage (mean log ratio, t = 1.8) and 1.2 % more in all; carried,
+        as much as without (-0.1 %, t -0.35), but on nine real plans x seeds 0-1 3.9 % more
+        (t 2.2) for a GNT stage 13 % cheaper, so it is an option
+        (``explore.price_once_per_map``, off: every decision prices from the robot's pose)."""
+        if not self.config.explore.price_once_per_map:
+            return T_map_robot
         if self._pricing is None or self._pricing[0] is not self.grid:
             self._pricing = (self.grid, np.asarray(T_map_robot, dtype=float).copy())
         return self._pricing[1]

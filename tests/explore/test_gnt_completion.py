@@ -2,6 +2,7 @@
 only the tree and the gap logic are under test."""
 
 import networkx as nx
+import numpy as np
 import pytest
 
 from gnt_slam.config import GntSlamConfig
@@ -88,3 +89,27 @@ def test_classic_tree_in_the_loop_world_stops_with_open_leaves_out_of_sight():
             assert not places.allows(gaps[gap_id].mean_xy) and not places.failed_xy
             hiding |= hidden
     assert hiding | set(tree.orphans) == open_leaves
+
+
+@pytest.mark.parametrize("once", [False, True])
+def test_targets_are_priced_from_the_first_decision_on_a_grid_when_asked(once):
+    """``explore.price_once_per_map``: on, a grid's targets are priced from where the robot
+    stood at the first decision on it, until the next grid; off, from the robot's pose of
+    every step."""
+    config = GntSlamConfig()
+    config.explore.mapping = "ground-truth"
+    config.explore.price_once_per_map = once
+    mission = Mission(load_world("rooms"), config)
+    held = moved = 0
+    for _ in range(mission._spin_steps + 60):
+        mission.step()
+        T_now = mission.mapper.T_map_robot
+        first = mission._pricing_pose(T_now)
+        if once and mission._pricing_pose(T_now + [0.5, 0.0, 0.0]) is first:
+            held += 1
+        if not np.array_equal(first, T_now):
+            moved += 1
+    if once:
+        assert held == 60 + mission._spin_steps and moved > 0
+    else:
+        assert moved == 0
