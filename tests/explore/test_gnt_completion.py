@@ -93,23 +93,32 @@ def test_classic_tree_in_the_loop_world_stops_with_open_leaves_out_of_sight():
 
 @pytest.mark.parametrize("once", [False, True])
 def test_targets_are_priced_from_the_first_decision_on_a_grid_when_asked(once):
-    """``explore.price_once_per_map``: on, a grid's targets are priced from where the robot
-    stood at the first decision on it, until the next grid; off, from the robot's pose of
-    every step."""
+    """``explore.price_once_per_map``: on, every price the strategy asks for on one grid comes
+    from one pose, carried to the robot's position of the moment, and a new grid moves it;
+    off, every price comes from the robot's pose of the moment (the navigator's calls as the
+    mission makes them)."""
     config = GntSlamConfig()
     config.explore.mapping = "ground-truth"
     config.explore.price_once_per_map = once
     mission = Mission(load_world("rooms"), config)
-    held = moved = 0
-    for _ in range(mission._spin_steps + 60):
+    calls = []  # (grid, pose priced from, robot position then)
+    priced = mission.nav.path_cost_from
+
+    def recording(T_from, grid, now_xy=None):
+        calls.append((grid, np.array(T_from, dtype=float), np.array(now_xy, dtype=float)))
+        return priced(T_from, grid, now_xy=now_xy)
+
+    mission.nav.path_cost_from = recording
+    for _ in range(mission._spin_steps + 80):
         mission.step()
-        T_now = mission.mapper.T_map_robot
-        first = mission._pricing_pose(T_now)
-        if once and mission._pricing_pose(T_now + [0.5, 0.0, 0.0]) is first:
-            held += 1
-        if not np.array_equal(first, T_now):
-            moved += 1
-    if once:
-        assert held == 60 + mission._spin_steps and moved > 0
-    else:
-        assert moved == 0
+    assert len({id(grid) for grid, _, _ in calls}) >= 3
+    carried = sum(not np.array_equal(T_from[:2], now_xy) for _, T_from, now_xy in calls)
+    if not once:
+        assert carried == 0
+        return
+    assert carried > 0
+    poses_by_grid: dict[int, set] = {}
+    for grid, T_from, _ in calls:
+        poses_by_grid.setdefault(id(grid), set()).add(tuple(T_from))
+    assert all(len(poses) == 1 for poses in poses_by_grid.values())
+    assert len({poses.pop() for poses in poses_by_grid.values()}) >= 2
