@@ -20,6 +20,7 @@ class ChaseConfig(_Section):
     # 3 seeds), and shorter in two earlier studies too; depth-first and no hysteresis were worse
     utility: bool = True  # unseen area behind the gap / path cost; off: nearest leaf by path
     depth_first: bool = False  # finish the leaves descending from the chase in progress first
+    room_first: bool = False  # finish the targets in the robot's room first (explore.rooms)
     tour: bool = True  # chase the first leaf of a short tour (greedy + 2-opt) of the best ones
     tour_candidates: int = Field(8, ge=2)  # best leaves in the tour
     tour_nearest: bool = False  # the tour takes in as many nearest by path too (chase.py)

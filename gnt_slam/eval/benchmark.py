@@ -16,7 +16,7 @@ benchmark with faults its own ``--out``, since the run folders do not name the p
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
 round covariance the paper argues against, in place of Gamma); ``no-utility``, ``no-tour`` and
-``no-hysteresis`` turn off, ``depth-first`` turns on, one rule of the chase policy
+``no-hysteresis`` turn off, ``depth-first`` and ``room-first`` turn on, one rule of the chase policy
 (``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
 what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
 :mod:`gnt_slam.explore.hidden`); ``no-frontiers`` offers the map's frontiers only once no leaf
@@ -56,7 +56,8 @@ log = logging.getLogger(__name__)
 
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
-ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "no-tour",
+ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "room-first",
+             "no-tour",
              "no-hysteresis", "no-shadow", "no-frontiers", "tour-nearest", "tour-latency",
              "tour-both")
 ABLATED_STRATEGY = "gnt"
@@ -185,6 +186,8 @@ def run_config(spec: RunSpec, config_path: Path | None, max_steps: int | None,
         config.gnt.chase.utility = False
     elif spec.ablation == "depth-first":
         config.gnt.chase.depth_first = True
+    elif spec.ablation == "room-first":
+        config.gnt.chase.room_first = True
     elif spec.ablation == "no-tour":
         config.gnt.chase.tour = False
     elif spec.ablation == "no-hysteresis":

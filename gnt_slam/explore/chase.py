@@ -1,7 +1,7 @@
 """Which open leaf of the Gap Navigation Tree to chase next: the chase policy.
 
 The paper chases "a" non-primitive leaf until it disappears. Which one matters for the path a
-robot drives; the policy here is four named rules, each one switchable (an ablation):
+robot drives; the policy here is five named rules, each one switchable (an ablation):
 
 1. **utility** -- a leaf's value is the unseen area its gap hides over the path cost to its
    viewpoint, ``U = A / (L + L0)`` (next-best-view gain over cost, Gonzalez-Banos & Latombe,
@@ -24,7 +24,10 @@ robot drives; the policy here is four named rules, each one switchable (an ablat
    1994 -- each stop's gain counts from when it is reached, so the high-value stops come
    first instead of at whichever end makes the path shortest), or the sum of both. Neither
    alternative beat the length on the 37 worlds (README, "The tour's measure"): off.
-4. **hysteresis** -- a chase in progress is kept unless another leaf scores more than
+4. **room first** -- the targets whose goals lie in the robot's room (``explore.rooms``) are
+   finished before any elsewhere (Holz et al., ISR/ROBOTIK 2010: a robot that explores the
+   room it stands in before leaving drives less).
+5. **hysteresis** -- a chase in progress is kept unless another leaf scores more than
    ``1 + hysteresis`` times as well, so two similar leaves do not trade places every step; a
    frontier goal in progress too, also when it is weighed again at explore_lite's planning
    rate (``explore.gnt_strategy``).
@@ -47,6 +50,7 @@ class Candidate:
     cost_m: float  # planner path length to the viewpoint
     unseen_m2: float  # unknown area the gap hides
     in_branch: bool = False  # descends from the chase in progress
+    in_room: bool = False  # its goal lies in the robot's room (explore.rooms)
 
 
 class ChasePolicy:
@@ -67,6 +71,8 @@ class ChasePolicy:
             return None
         if self.config.depth_first and any(c.in_branch for c in pool):
             pool = [c for c in pool if c.in_branch]
+        if self.config.room_first and any(c.in_room for c in pool):
+            pool = [c for c in pool if c.in_room]
         ranked = sorted(pool, key=self.score, reverse=True)
         best = ranked[0]
         if self.config.tour and len(ranked) >= 3:
