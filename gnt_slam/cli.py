@@ -97,8 +97,8 @@ def benchmark(
     seeds: Annotated[str, typer.Option(help="Seeds, e.g. 0-4 or 0,2,5.")] = "0-2",
     ablations: Annotated[
         str, typer.Option(help="Comma list: no-map-primitives, round-covariance, no-utility, "
-                          "depth-first, no-tour, no-hysteresis, no-shadow, no-frontiers, "
-                          "tour-nearest, tour-latency, tour-both.")
+                          "depth-first, room-first, no-tour, no-hysteresis, no-shadow, "
+                          "no-frontiers, tour-nearest, tour-latency, tour-both.")
     ] = "",
     config: Annotated[Path | None, typer.Option(help="YAML config for every run.")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: cores).")] = None,

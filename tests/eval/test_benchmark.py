@@ -97,6 +97,9 @@ def test_plan_runs_labels_ablations_and_configs():
     tours = plan_runs("paper_corridor", "gnt", "slam", "0", "tour-latency,tour-both")
     objectives = {s.ablation: run_config(s, None, None).gnt.chase.tour_objective for s in tours}
     assert objectives == {None: "length", "tour-latency": "latency", "tour-both": "both"}
+    rooms = plan_runs("paper_corridor", "gnt", "slam", "0", "room-first")
+    assert {s.ablation: run_config(s, None, None).gnt.chase.room_first for s in rooms} == {
+        None: False, "room-first": True}
     with pytest.raises(ConfigError, match="--mappings"):
         plan_runs("paper_corridor", "gnt", "lidar", "0", "")
 
