@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
@@ -46,7 +46,7 @@ from gnt_slam.explore.frontier_targets import frontier_gain_m2
 from gnt_slam.explore.hidden import SpaceBehind
 from gnt_slam.explore.hidden_judge import HiddenRegionJudge
 from gnt_slam.explore.places import PlaceMemory
-from gnt_slam.explore.rooms import RoomMap
+from gnt_slam.explore.rooms import RoomsOfGrid
 from gnt_slam.gaps.types import EventKind, Side, TrackedGap
 from gnt_slam.gnt import GapNavigationTree
 from gnt_slam.planning.frontiers import Frontier
@@ -129,7 +129,7 @@ class GntStrategy:
         # the map's frontiers, searched at that step, with their gains [m^2]
         self._frontiers: list[tuple[Frontier, float]] = []
         self._claimed: list[SpaceBehind] = []  # space behind the candidate leaves' gaps
-        self._rooms: tuple[tuple[int, int], RoomMap] | None = None  # per grid, room_first
+        self._rooms = RoomsOfGrid()  # room_first: the rooms of the latest grid
         self.frontier_fallback_steps = 0  # steps driven to a frontier
         self.leaves_closed_by = {"map": 0, "tree": 0, "unresolved": 0}
 
@@ -298,21 +298,6 @@ class GntStrategy:
                 for k, ((f, gain_m2), cost_m) in enumerate(zip(self._frontiers, costs_m,
                                                                strict=True))]
 
-    def _mark_in_room(self, ctx: DecisionContext, candidates: list[Candidate]
-                      ) -> list[Candidate]:
-        """With ``gnt.chase.room_first``: each candidate flagged when its goal lies in the
-        robot's room (``explore.rooms``, segmented once per grid)."""
-        if not self.config.chase.room_first or not candidates:
-            return candidates
-        key = (ctx.grid.epoch, ctx.grid.version)
-        if self._rooms is None or self._rooms[0] != key:
-            self._rooms = (key, RoomMap(ctx.grid))
-        rooms = self._rooms[1]
-        here = rooms.room_of(ctx.T_map_robot[:2])[0]
-        goals_room = rooms.room_of(np.array([c.goal_xy for c in candidates]))
-        return [replace(c, in_room=bool(here and room == here))
-                for c, room in zip(candidates, goals_room, strict=True)]
-
     def _current_id(self, frontiers: list[Candidate]) -> int | None:
         """The id of the target in progress: its leaf, or the frontier candidate at the goal
         being driven to (frontier ids are renumbered by each search)."""
@@ -335,7 +320,9 @@ class GntStrategy:
         if self.config.chase.frontiers or not any(np.isfinite(c.cost_m) for c in leaves):
             frontiers = self._frontier_candidates(ctx, fresh=idle)
         current = self._current_id(frontiers)
-        candidates = self._mark_in_room(ctx, leaves + frontiers)
+        candidates = leaves + frontiers
+        if self.config.chase.room_first:  # flag the targets in the robot's room
+            candidates = self._rooms.mark(ctx.grid, ctx.T_map_robot[:2], candidates)
         best = self.policy.choose(candidates, current, ctx.T_map_robot[:2])
         if best is None or best.gap_id == current:
             if reselect:  # the frontier in progress, kept at its goal of the fresh search

@@ -19,9 +19,12 @@ space that wide) is in no room (label 0).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy import ndimage
 
+from gnt_slam.explore.chase import Candidate
 from gnt_slam.planning.grid_layers import EIGHT_NEIGHBOURS
 
 DOOR_WIDTH_M = 1.0  # openings narrower than this part two rooms
@@ -47,3 +50,23 @@ class RoomMap:
         out = np.zeros(len(cells), dtype=np.int32)
         out[inside] = self.labels[cells[inside, 0], cells[inside, 1]]
         return out
+
+
+class RoomsOfGrid:
+    """The rooms of the latest grid (segmented once per grid version), flagging candidates."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, int] | None = None
+        self._rooms: RoomMap | None = None
+
+    def mark(self, grid, robot_xy: np.ndarray, candidates: list[Candidate]) -> list[Candidate]:
+        """The candidates, each with ``in_room`` set when its goal lies in the robot's room."""
+        if not candidates:
+            return candidates
+        key = (grid.epoch, grid.version)
+        if self._rooms is None or self._key != key:
+            self._key, self._rooms = key, RoomMap(grid)
+        here = self._rooms.room_of(np.asarray(robot_xy, float)[:2])[0]
+        rooms = self._rooms.room_of(np.array([c.goal_xy for c in candidates]))
+        return [replace(c, in_room=bool(here and room == here))
+                for c, room in zip(candidates, rooms, strict=True)]

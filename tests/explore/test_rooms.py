@@ -4,7 +4,7 @@ import numpy as np
 
 from gnt_slam.config import ChaseConfig
 from gnt_slam.explore.chase import Candidate, ChasePolicy
-from gnt_slam.explore.rooms import RoomMap
+from gnt_slam.explore.rooms import RoomMap, RoomsOfGrid
 from gnt_slam.planning.occupancy import FREE, OCCUPIED, OccupancyGrid
 
 RES_M = 0.1
@@ -51,24 +51,41 @@ def test_room_first_finishes_the_room_before_a_better_target_elsewhere():
         [better], None, robot).gap_id == 2
 
 
-def test_the_strategy_flags_the_targets_in_the_robots_room():
+def test_the_targets_in_the_robots_room_are_flagged():
+    rooms = RoomsOfGrid()
+    targets = [Candidate(1, np.array([4.0, 4.0]), 1.0, 1.0),
+               Candidate(-1, np.array([8.0, 2.0]), 1.0, 1.0)]
+    grid = _two_rooms(0.8)
+    assert [c.in_room for c in rooms.mark(grid, np.array([2.0, 2.0]), targets)] == [True, False]
+    assert [c.in_room for c in rooms.mark(grid, np.array([7.0, 4.0]), targets)] == [False, True]
+    wide = _two_rooms(2.0)
+    wide.version = grid.version + 1  # a new grid: segmented again
+    assert [c.in_room for c in rooms.mark(wide, np.array([2.0, 2.0]), targets)] == [True, True]
+
+
+def test_gnt_with_room_first_drives_to_the_target_in_its_room():
+    """In the strategy's loop: a frontier in the robot's room is chosen over one ten times
+    better behind the wall; without the rule, the better one."""
     from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
     from gnt_slam.explore.base import DecisionContext
     from gnt_slam.explore.gnt_strategy import GntStrategy
     from gnt_slam.planning.navigator import NavStatus
 
-    config = GntConfig()
-    config.chase.room_first = True
-    strategy = GntStrategy(config, GapConfig(), PlanningConfig(),
-                           frontier_config=FrontierConfig())
-    ctx = DecisionContext(
-        step=0, T_map_robot=np.array([2.0, 2.0, 0.0]), grid=_two_rooms(0.8),
-        nav_status=NavStatus.IDLE, path_cost=lambda xy: np.zeros(len(xy)),
-        dist_field=lambda: None, is_blacklisted=lambda xy: False,
-        forgive_blacklist=lambda: False, gaps=[], events=[])
-    targets = [Candidate(1, np.array([4.0, 4.0]), 1.0, 1.0),
-               Candidate(-1, np.array([8.0, 2.0]), 1.0, 1.0)]
-    flags = [c.in_room for c in strategy._mark_in_room(ctx, targets)]
-    assert flags == [True, False]
-    config.chase.room_first = False
-    assert [c.in_room for c in strategy._mark_in_room(ctx, targets)] == [False, False]
+    here_xy, there_xy = np.array([4.0, 4.0]), np.array([8.0, 2.0])
+
+    def goal(room_first: bool) -> np.ndarray:
+        config = GntConfig()
+        config.chase.room_first = room_first
+        strategy = GntStrategy(config, GapConfig(), PlanningConfig(),
+                               frontier_config=FrontierConfig())
+        strategy._candidates = lambda ctx, gaps: []
+        strategy._frontier_candidates = lambda ctx, fresh: [
+            Candidate(-1, here_xy, 3.0, 1.0), Candidate(-2, there_xy, 3.0, 10.0)]
+        return strategy.decide(DecisionContext(
+            step=0, T_map_robot=np.array([2.0, 2.0, 0.0]), grid=_two_rooms(0.8),
+            nav_status=NavStatus.IDLE, path_cost=lambda xy: np.full(len(xy), 3.0),
+            dist_field=lambda: None, is_blacklisted=lambda xy: False,
+            forgive_blacklist=lambda: False, gaps=[], events=[])).goal_xy
+
+    assert np.allclose(goal(True), here_xy)
+    assert np.allclose(goal(False), there_xy)
