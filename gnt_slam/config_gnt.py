@@ -34,6 +34,9 @@ class ChaseConfig(_Section):
     # a leaf hides only its occluder's shadow seen from where it was sighted (explore.hidden):
     # unknown space in the open beside it is the frontier search's, not the leaf's
     shadow: bool = True
+    # a leaf's gain for the choice is the whole unknown space behind its gap within sensor
+    # range (a frontier's measure), not only its shadow's (which still closes faux gaps)
+    leaf_gain_behind: bool = False
     # the map's frontiers are targets beside the leaves, worth the unseen area behind them
     # (explore.frontier_targets); off: visited only once no leaf can be chased (a fallback)
     frontiers: bool = True

@@ -59,3 +59,22 @@ def test_leaves_under_a_merged_gap_are_candidates_at_their_last_sighting():
     target = strategy.chase.target
     goal = strategy._chase_goal({g.id: g for g in now})
     np.testing.assert_allclose(goal, candidates[target].goal_xy)
+
+
+def test_a_leaf_is_worth_its_shadow_or_with_the_option_all_the_space_behind_its_gap():
+    from gnt_slam.explore.hidden import HiddenRegion, SpaceBehind
+
+    grid = grid_from_state(np.full((50, 50), -1, dtype=np.int8))
+    mask = np.zeros((30, 30), dtype=bool)
+    mask[:10, :] = True  # 300 cells behind the gap: 3 m^2 at 10 cm
+    behind = SpaceBehind(np.array([0, 0]), mask, grid.origin_xy)
+    gap = ScriptedTracker(list("L")).gaps()[0]
+    gains = {}
+    for on in (False, True):
+        config = GntConfig()
+        config.chase.leaf_gain_behind = on
+        strategy = GntStrategy(config, GapConfig(), PlanningConfig(), 0.2)
+        strategy.judge.region = lambda grid, gap, from_xy: HiddenRegion(0.5, 1.0)  # shadow 1 m^2
+        gains[on] = strategy._gain_m2(grid, gap, np.zeros(2), behind)
+    assert gains[False] == 1.0
+    assert abs(gains[True] - 3.0) < 1e-9
