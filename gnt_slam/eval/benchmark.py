@@ -16,8 +16,8 @@ benchmark with faults its own ``--out``, since the run folders do not name the p
 Ablations add GNT rows labelled ``gnt[<ablation>]``: ``no-map-primitives`` turns off
 ``gnt.map_aware_primitives``; ``round-covariance`` sets ``explore.round_covariance`` (the fixed
 round covariance the paper argues against, in place of Gamma); ``no-utility``, ``no-tour`` and
-``no-hysteresis`` turn off, ``depth-first`` and ``room-first`` turn on, one rule of the chase policy
-(``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
+``no-hysteresis`` turn off, ``depth-first`` and ``room-first`` turn on, one rule of the chase
+policy (``gnt.chase``, :mod:`gnt_slam.explore.chase`); ``no-shadow`` counts a leaf's whole wedge as
 what it hides, not only its occluder's shadow (``gnt.chase.shadow``,
 :mod:`gnt_slam.explore.hidden`); ``no-frontiers`` offers the map's frontiers only once no leaf
 can be chased, as a fallback (``gnt.chase.frontiers``, :mod:`gnt_slam.explore.frontier_targets`);
@@ -57,9 +57,8 @@ log = logging.getLogger(__name__)
 STRATEGIES = ("gnt", "frontier")
 MAPPINGS = ("slam", "odometry", "ground-truth")
 ABLATIONS = ("no-map-primitives", "round-covariance", "no-utility", "depth-first", "room-first",
-             "no-tour",
-             "no-hysteresis", "no-shadow", "no-frontiers", "tour-nearest", "tour-latency",
-             "tour-both")
+             "no-tour", "no-hysteresis", "no-shadow", "no-frontiers", "tour-nearest",
+             "tour-latency", "tour-both")
 ABLATED_STRATEGY = "gnt"
 
 
