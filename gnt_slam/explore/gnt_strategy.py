@@ -255,9 +255,9 @@ class GntStrategy:
                 continue
             leaves.append(leaf)
             goals_xy.append(self._viewpoint(gap, from_xy))
-            behind = self.judge.space(ctx.grid, gap, from_xy)
-            unseen_m2.append(self._gain_m2(ctx.grid, gap, from_xy, behind))
-            self._claimed.append(behind)
+            unseen_m2.append(self.judge.gain_m2(ctx.grid, gap, from_xy,
+                                                self.config.chase.leaf_gain_behind))
+            self._claimed.append(self.judge.space(ctx.grid, gap, from_xy))
         if not leaves:
             return []
         floor_m2 = self.config.chase.min_hidden_area_m2
@@ -266,17 +266,6 @@ class GntStrategy:
                 for leaf, goal_xy, cost_m, area_m2
                 in zip(leaves, goals_xy, ctx.path_cost(np.array(goals_xy)), unseen_m2,
                        strict=True)]
-
-    def _gain_m2(self, grid, gap: TrackedGap, from_xy: np.ndarray, behind: SpaceBehind
-                 ) -> float:
-        """A leaf's worth: the unseen area its occluder's shadow hides, or with
-        ``gnt.chase.leaf_gain_behind`` the whole unknown space behind its gap within sensor
-        range -- a frontier's measure (``explore.frontier_targets``), so that both kinds of
-        target are weighed by one measure."""
-        shadow_m2 = self.judge.region(grid, gap, from_xy).unseen_m2
-        if not self.config.chase.leaf_gain_behind:
-            return shadow_m2
-        return max(shadow_m2, float(behind.mask.sum()) * grid.resolution_m ** 2)
 
     def _frontier_candidates(self, ctx: DecisionContext, fresh: bool) -> list[Candidate]:
         """The map's reachable frontiers (ids -1, -2, ...) at their goals, worth the unseen

@@ -80,6 +80,18 @@ class HiddenRegionJudge:
     def region(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> HiddenRegion:
         return self._judged(grid, gap, from_xy).region
 
+    def gain_m2(self, grid, gap: TrackedGap, from_xy: np.ndarray, whole_space: bool = False
+                ) -> float:
+        """A leaf's worth for the chase: the unseen area its occluder's shadow hides, or with
+        ``whole_space`` (``gnt.chase.leaf_gain_behind``) the whole unknown space behind its gap
+        within sensor range, a frontier's measure (``explore.frontier_targets``), so that both
+        kinds of target are weighed by one measure."""
+        judged = self._judged(grid, gap, from_xy)
+        if not whole_space:
+            return judged.region.unseen_m2
+        return max(judged.region.unseen_m2,
+                   float(judged.behind.mask.sum()) * grid.resolution_m ** 2)
+
     def space(self, grid, gap: TrackedGap, from_xy: np.ndarray) -> SpaceBehind:
         """The unknown space behind the gap (:func:`space_behind`) its region was judged on."""
         return self._judged(grid, gap, from_xy).behind

@@ -62,19 +62,33 @@ def test_leaves_under_a_merged_gap_are_candidates_at_their_last_sighting():
 
 
 def test_a_leaf_is_worth_its_shadow_or_with_the_option_all_the_space_behind_its_gap():
+    from types import SimpleNamespace
+
     from gnt_slam.explore.hidden import HiddenRegion, SpaceBehind
+    from gnt_slam.explore.hidden_judge import HiddenRegionJudge
 
     grid = grid_from_state(np.full((50, 50), -1, dtype=np.int8))
     mask = np.zeros((30, 30), dtype=bool)
     mask[:10, :] = True  # 300 cells behind the gap: 3 m^2 at 10 cm
-    behind = SpaceBehind(np.array([0, 0]), mask, grid.origin_xy)
+    judge = HiddenRegionJudge(8.0, 0.25)
+    judge._judged = lambda grid, gap, from_xy: SimpleNamespace(  # a shadow of 1 m^2
+        region=HiddenRegion(0.5, 1.0), behind=SpaceBehind(np.zeros(2, int), mask, grid.origin_xy))
     gap = ScriptedTracker(list("L")).gaps()[0]
-    gains = {}
-    for on in (False, True):
-        config = GntConfig()
-        config.chase.leaf_gain_behind = on
-        strategy = GntStrategy(config, GapConfig(), PlanningConfig(), 0.2)
-        strategy.judge.region = lambda grid, gap, from_xy: HiddenRegion(0.5, 1.0)  # shadow 1 m^2
-        gains[on] = strategy._gain_m2(grid, gap, np.zeros(2), behind)
-    assert gains[False] == 1.0
-    assert abs(gains[True] - 3.0) < 1e-9
+    assert judge.gain_m2(grid, gap, np.zeros(2)) == 1.0
+    assert abs(judge.gain_m2(grid, gap, np.zeros(2), whole_space=True) - 3.0) < 1e-9
+
+
+def test_the_strategy_weighs_leaves_by_the_gain_its_config_names():
+    config = GntConfig()
+    config.chase.leaf_gain_behind = True
+    strategy = GntStrategy(config, GapConfig(), PlanningConfig(), 0.2)
+    asked = []
+    strategy.judge.gain_m2 = lambda grid, gap, from_xy, whole: asked.append(whole) or 1.0
+    strategy.judge.space = lambda grid, gap, from_xy: None
+    tracker = ScriptedTracker(list("LR"))
+    strategy.tree.apply(0, [], [])
+    gaps = _shift(tracker.gaps())
+    strategy.tree.apply(1, [], gaps)
+    ctx = _context(2, gaps)
+    strategy._candidates(ctx, {g.id: g for g in gaps})
+    assert asked and all(asked)
