@@ -31,8 +31,8 @@ def test_a_doorway_parts_two_rooms_and_a_wide_opening_does_not():
 
 
 def test_a_goal_beside_a_wall_belongs_to_the_room_it_is_in():
-    """The room of a cell is its nearest core's: a goal 0.3 m from the parting wall is in its
-    own room, not the one behind the wall."""
+    """The room of a cell is its nearest core's: a goal 0.35 m from the parting wall (x 5-5.1)
+    is in its own room, not the one behind the wall."""
     rooms = RoomMap(_two_rooms(0.8))
     assert rooms.room_of(np.array([[4.65, 1.5]]))[0] == rooms.room_of(np.array([[3.0, 3.0]]))[0]
     assert rooms.room_of(np.array([[5.45, 1.5]]))[0] == rooms.room_of(np.array([[7.0, 3.0]]))[0]
@@ -40,7 +40,7 @@ def test_a_goal_beside_a_wall_belongs_to_the_room_it_is_in():
 
 def test_room_first_finishes_the_room_before_a_better_target_elsewhere():
     here = Candidate(1, np.array([1.0, 0.0]), 1.0, 1.0, in_room=True)
-    better = Candidate(2, np.array([3.0, 0.0]), 3.0, 40.0)  # ten times the score
+    better = Candidate(2, np.array([3.0, 0.0]), 3.0, 40.0)  # 40 / 4 against 1 / 2
     robot = np.zeros(2)
     assert ChasePolicy(ChaseConfig(room_first=True), 1.0).choose(
         [here, better], None, robot).gap_id == 1
@@ -64,8 +64,8 @@ def test_the_targets_in_the_robots_room_are_flagged():
 
 
 def test_gnt_with_room_first_drives_to_the_target_in_its_room():
-    """In the strategy's loop: a frontier in the robot's room is chosen over one ten times
-    better behind the wall; without the rule, the better one."""
+    """In the strategy's loop: a frontier in the robot's room is chosen over one worth ten
+    times as much at the same cost behind the wall; without the rule, the better one."""
     from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
     from gnt_slam.explore.base import DecisionContext
     from gnt_slam.explore.gnt_strategy import GntStrategy
