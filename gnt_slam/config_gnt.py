@@ -40,6 +40,9 @@ class ChaseConfig(_Section):
     # the map's frontiers are targets beside the leaves, worth the unseen area behind them
     # (explore.frontier_targets); off: visited only once no leaf can be chased (a fallback)
     frontiers: bool = True
+    # every tree event re-plans the choice at once (every step on a cluttered plan); off: at
+    # once for new targets and the chase's own events, else with the next map (_events_due)
+    replan_every_event: bool = False
 
 
 class GntConfig(_Section):

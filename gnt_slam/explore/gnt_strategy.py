@@ -54,6 +54,7 @@ from gnt_slam.planning.navigator import NavStatus
 
 log = logging.getLogger(__name__)
 
+_NEW_TARGETS = (EventKind.APPEAR, EventKind.SPLIT)  # events that may bring a better target
 _FAILED = (NavStatus.UNREACHABLE, NavStatus.STUCK)
 
 
@@ -126,6 +127,7 @@ class GntStrategy:
         self._frontier_step = -(10**9)  # when the map's frontiers were last searched
         self._reselect_due = False  # the frontier in progress is to be weighed again
         self._choice_grid: tuple[int, int] | None = None  # (epoch, version) of the last choice
+        self._events_pending = False  # tree events since the last choice
         # the map's frontiers, searched at that step, with their gains [m^2]
         self._frontiers: list[tuple[Frontier, float]] = []
         self._claimed: list[SpaceBehind] = []  # space behind the candidate leaves' gaps
@@ -373,6 +375,23 @@ class GntStrategy:
             return Decision(None, done=True, complete=self.search.complete)
         return Decision(None, done=True, complete=self.tree.is_complete())
 
+    def _events_due(self, ctx: DecisionContext, map_changed: bool) -> bool:
+        """Whether the tree events since the last choice re-plan it now: at once when they may
+        bring a better target (a gap appears or splits) or touch the chase in progress (its
+        gap or its branch vanishes, splits or merges), else with the next map (a new grid,
+        every keyframe or so), as explore_lite's frontiers wait for its next planning cycle.
+        Between two grids a leaf's gain is the judge's answer of the same grid and only the
+        robot's position changes the path costs, so a gap elsewhere that vanishes or merges
+        only drops a candidate the choice had not taken. Re-planned on every event, a GNT step
+        on uol_bl (seed 0, 1,000 steps) spent 12 ms in the choice: 602 choices, 580 of them for
+        events, 221 for events that bring no target (11 of those changed it)."""
+        if not self._events_pending:
+            return False
+        if map_changed or self.config.chase.replan_every_event:
+            return True
+        chased = self._branch | {self.chase.target}
+        return any(set(e.before) & chased or e.kind in _NEW_TARGETS for e in ctx.events)
+
     def decide(self, ctx: DecisionContext) -> Decision:
         self._update_tree(ctx)  # 1
         gaps = {g.id: g for g in ctx.gaps}
@@ -386,10 +405,12 @@ class GntStrategy:
         # 0 drive 150 m without new coverage and hit the step cap): between two grids only
         # the robot's position changes the weights, by at most a keyframe's travel
         map_changed = (ctx.grid.epoch, ctx.grid.version) != self._choice_grid
-        if ctx.events or self._reselect_due or (
+        self._events_pending |= bool(ctx.events)
+        if self._events_due(ctx, map_changed) or self._reselect_due or (
                 self.chase.target is None and (self._frontier_goal is None or map_changed)):
             self._choose(ctx, gaps)
             self._choice_grid = (ctx.grid.epoch, ctx.grid.version)
+            self._events_pending = False
         if self.chase.target is not None:
             return Decision(self._chase_goal(gaps), target=f"gap {self.chase.target}")
         if self._frontier_goal is not None:  # 4

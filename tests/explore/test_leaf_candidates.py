@@ -6,7 +6,7 @@ import numpy as np
 
 from gnt_slam.config import GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import DecisionContext
-from gnt_slam.explore.gnt_strategy import GntStrategy, gap_viewpoint
+from gnt_slam.explore.gnt_strategy import Chase, GntStrategy, gap_viewpoint
 from gnt_slam.planning.navigator import NavStatus
 from tests.gnt.conftest import ScriptedTracker
 from tests.planning.conftest import grid_from_state
@@ -92,3 +92,28 @@ def test_the_strategy_weighs_leaves_by_the_gain_its_config_names():
     ctx = _context(2, gaps)
     strategy._candidates(ctx, {g.id: g for g in gaps})
     assert asked and all(asked)
+
+
+def test_tree_events_replan_at_the_maps_rate_unless_they_touch_the_chase_or_bring_a_target():
+    from types import SimpleNamespace
+
+    from gnt_slam.gaps.types import EventKind, GapEvent
+
+    def due(strategy, events, map_changed):
+        strategy._events_pending = bool(events)
+        return strategy._events_due(SimpleNamespace(events=events), map_changed)
+
+    strategy = GntStrategy(GntConfig(), GapConfig(), PlanningConfig(), 0.2)
+    strategy.chase, strategy._branch = Chase(5, 0), {5, 8}
+    elsewhere = [GapEvent(EventKind.DISAPPEAR, 3, before=(9,)),
+                 GapEvent(EventKind.MERGE, 3, before=(1, 2), after=(10,))]
+    assert not due(strategy, elsewhere, map_changed=False)  # waits for the next map
+    assert due(strategy, elsewhere, map_changed=True)
+    assert not due(strategy, [], map_changed=True)  # no event: the map alone is step 3's
+    for now in ([GapEvent(EventKind.DISAPPEAR, 3, before=(5,))],  # the chase's own gap
+                [GapEvent(EventKind.MERGE, 3, before=(8, 3), after=(11,))],  # its branch
+                [GapEvent(EventKind.APPEAR, 3, after=(12,))],  # new targets
+                [GapEvent(EventKind.SPLIT, 3, before=(4,), after=(13, 14))]):
+        assert due(strategy, elsewhere + now, map_changed=False)
+    strategy.config.chase.replan_every_event = True  # the old rule, every event at once
+    assert due(strategy, elsewhere, map_changed=False)
