@@ -160,3 +160,13 @@ def _two_opt(order: list[int], cost: Callable[[list[int]], float]) -> list[int]:
                 if trial_m < best_m - 1e-9:
                     best, best_m, improved = trial, trial_m, True
     return best
+
+
+@dataclass
+class Chase:
+    """The chase in progress: which leaf, since when, and where its viewpoint sits."""
+
+    target: int | None = None
+    start_step: int = 0
+    pushes: int = 0  # times the viewpoint was moved further round a gap that stayed
+    goal_offset: np.ndarray | None = None  # viewpoint relative to the tangent point

@@ -9,7 +9,8 @@ One decision, beside the paper's loop:
    times out, or the gap is still there after looking round it ``max_pushes`` times
    (``explore.places`` remembers where);
 3. the next leaf is chosen by the chase policy (``explore.chase``: utility, depth-first, tour,
-   hysteresis), re-planned whenever the tree changes;
+   hysteresis), re-planned on tree events that may bring a better target or touch the chase,
+   else with the next map (:meth:`GntStrategy._events_due`);
 4. the reachable frontiers of the map compete with the leaves as targets
    (``explore.frontier_targets``: space no tracked gap hides, worth the unseen area behind
    them, and closed by the map, as a leaf is, when that is under the leaves' floor); with
@@ -32,22 +33,21 @@ The goal for a chased leaf is a viewpoint just past its tangent point on the occ
 from __future__ import annotations
 
 import logging
-import math
-from dataclasses import dataclass
 
 import networkx as nx
 import numpy as np
 
 from gnt_slam.config import FrontierConfig, GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import Decision, DecisionContext
-from gnt_slam.explore.chase import Candidate, ChasePolicy
+from gnt_slam.explore.chase import Candidate, Chase, ChasePolicy
 from gnt_slam.explore.completion import FrontierSearch
 from gnt_slam.explore.frontier_targets import frontier_gain_m2
 from gnt_slam.explore.hidden import SpaceBehind
 from gnt_slam.explore.hidden_judge import HiddenRegionJudge
 from gnt_slam.explore.places import PlaceMemory
 from gnt_slam.explore.rooms import RoomsOfGrid
-from gnt_slam.gaps.types import EventKind, Side, TrackedGap
+from gnt_slam.explore.viewpoint import gap_viewpoint
+from gnt_slam.gaps.types import EventKind, TrackedGap
 from gnt_slam.gnt import GapNavigationTree
 from gnt_slam.planning.frontiers import Frontier
 from gnt_slam.planning.navigator import NavStatus
@@ -56,37 +56,6 @@ log = logging.getLogger(__name__)
 
 _NEW_TARGETS = (EventKind.APPEAR, EventKind.SPLIT)  # events that may bring a better target
 _FAILED = (NavStatus.UNREACHABLE, NavStatus.STUCK)
-
-
-def gap_viewpoint(
-    gap: TrackedGap, robot_xy: np.ndarray, along_m: float, aside_m: float
-) -> np.ndarray:
-    """A point past the tangent point, on the occluded side.
-
-    u is the unit ray robot -> tangent point; n is u turned towards the occluded side
-    (anticlockwise for L, clockwise for R: the hidden region lies behind the near surface).
-    The viewpoint g + along u + aside n is round the corner (or through the doorway), where
-    the hidden region comes into view.
-    """
-    ray = gap.mean_xy - robot_xy[:2]
-    dist = float(np.hypot(*ray))
-    if dist > 1e-6:
-        u = ray / dist
-    else:
-        u = np.array([math.cos(gap.bearing_rad), math.sin(gap.bearing_rad)])
-    sign = 1.0 if gap.side == Side.L else -1.0
-    n = sign * np.array([-u[1], u[0]])
-    return gap.mean_xy + along_m * u + aside_m * n
-
-
-@dataclass
-class Chase:
-    """The chase in progress: which leaf, since when, and where its viewpoint sits."""
-
-    target: int | None = None
-    start_step: int = 0
-    pushes: int = 0  # times the viewpoint was moved further round a gap that stayed
-    goal_offset: np.ndarray | None = None  # viewpoint relative to the tangent point
 
 
 class GntStrategy:

@@ -6,7 +6,9 @@ import numpy as np
 
 from gnt_slam.config import GapConfig, GntConfig, PlanningConfig
 from gnt_slam.explore.base import DecisionContext
-from gnt_slam.explore.gnt_strategy import Chase, GntStrategy, gap_viewpoint
+from gnt_slam.explore.chase import Chase
+from gnt_slam.explore.gnt_strategy import GntStrategy
+from gnt_slam.explore.viewpoint import gap_viewpoint
 from gnt_slam.planning.navigator import NavStatus
 from tests.gnt.conftest import ScriptedTracker
 from tests.planning.conftest import grid_from_state
