@@ -351,9 +351,9 @@ class GntStrategy:
         every keyframe or so), as explore_lite's frontiers wait for its next planning cycle.
         Between two grids a leaf's gain is the judge's answer of the same grid and only the
         robot's position changes the path costs, so a gap elsewhere that vanishes or merges
-        only drops a candidate the choice had not taken. Re-planned on every event, a GNT step
-        on uol_bl (seed 0, 1,000 steps) spent 12 ms in the choice: 602 choices, 580 of them for
-        events, 221 for events that bring no target (11 of those changed it)."""
+        only drops a candidate the choice had not taken. On uol_bl (seed 0, the first 1,000
+        steps, 270 grids) every event re-planning made 602 choices, 580 of them for events, 34
+        of which changed the target; this rule makes 505, 29 (README, "Speed and scale")."""
         if not self._events_pending:
             return False
         if map_changed or self.config.chase.replan_every_event:
