@@ -66,6 +66,9 @@ class PlanningConfig(_Section):
     # safety_horizon_s ahead at the commanded speed
     safety_margin_m: float = Field(0.03, ge=0.0)
     safety_horizon_s: float = Field(1.0, gt=0.0)
+    # a place of the arc is blocked only when this many returns lie within the clearance
+    # (Nav2 collision_monitor's min_points): the range noise of one beam is not an obstacle
+    safety_min_points: int = Field(3, ge=1)
     # move_base's recovery limit: a goal is given up (stuck) after this many bumper contacts
     max_bumps_per_goal: int = Field(3, ge=1)
     # move_base's oscillation check: a goal is given up when the robot has not moved

@@ -238,7 +238,8 @@ class Navigator:
             v_mps, omega_radps, blocked = admissible_command(
                 v_mps, omega_radps, scan_points_robot_xy, robot.radius_m + cfg.safety_margin_m,
                 cfg.safety_horizon_s, robot.max_omega_radps,
-                floor_m=robot.radius_m + 0.5 * cfg.safety_margin_m)
+                floor_m=robot.radius_m + 0.5 * cfg.safety_margin_m,
+                min_points=cfg.safety_min_points)
             if blocked:  # a contact seen coming: the bumper's recovery, before the touch
                 self.bumped()
                 return NavCommand(0.0, omega_radps, NavStatus.MOVING, blocked=True)

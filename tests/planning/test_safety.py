@@ -81,3 +81,32 @@ def test_a_lone_spurious_return_does_not_stop_the_robot_but_a_surface_does():
     assert _check(0.5, 0.0, dust) == (0.5, 0.0, False)
     wall = _wall_ahead(0.3)  # many beams
     assert _check(0.5, 0.0, wall)[2] is True
+
+
+def test_two_short_returns_of_a_wall_beside_the_robot_do_not_stop_it_three_do():
+    """A place of the arc is blocked by ``min_points`` returns within the clearance (Nav2's
+    collision_monitor): range noise puts one or two of a surface's returns short, an obstacle
+    is hit by several beams."""
+    x = np.linspace(-0.5, 1.0, 61)
+    wall = np.column_stack([x, np.full_like(x, 0.26)])  # beside a passage the robot fits
+    floor_m = 0.215
+    for n_short, stopped in ((2, False), (3, True)):
+        noisy = wall.copy()
+        noisy[20:20 + n_short, 1] = 0.21  # returns read 5 cm short, under the floor
+        along = admissible_command(0.15, 0.0, noisy, RADIUS_M, HORIZON_S, OMEGA_MAX,
+                                   floor_m=floor_m, min_points=3)
+        assert along[2] is stopped
+    # the nearest return alone (min_points = 1) stops it at the first short return
+    one_short = wall.copy()
+    one_short[20, 1] = 0.21
+    assert admissible_command(0.15, 0.0, one_short, RADIUS_M, HORIZON_S, OMEGA_MAX,
+                              floor_m=floor_m)[2] is True
+
+
+def test_a_three_beam_post_and_a_wall_ahead_still_count_with_three_points():
+    post = np.array([[0.48, -0.02], [0.48, 0.0], [0.48, 0.02]])
+    v, omega, blocked = admissible_command(0.5, 0.0, post, RADIUS_M, HORIZON_S, OMEGA_MAX,
+                                           min_points=3)
+    assert not blocked and omega != 0.0  # swerves round it as with the nearest return
+    assert admissible_command(0.5, 0.0, _wall_ahead(0.3), RADIUS_M, HORIZON_S, OMEGA_MAX,
+                              min_points=3)[2] is True
