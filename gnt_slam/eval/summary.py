@@ -35,6 +35,7 @@ TABLE_METRICS = (
     ("finish_overhead", "finish overhead", "{:.2f}"),
     ("leaves_closed_by.unresolved", "leaves unresolved", "{:.0f}"),
     ("collisions", "collisions", "{:.0f}"),
+    ("navigation.stops", "navigator stops", "{:.0f}"),
     ("wall_time_s", "wall time [s]", "{:.1f}"),
     ("step_time_ms.mean", "step mean [ms]", "{:.1f}"),
     ("step_time_ms.p95", "step p95 [ms]", "{:.1f}"),

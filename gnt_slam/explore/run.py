@@ -128,6 +128,10 @@ def mission_metrics(mission: Mission, world: World, wall_time_s: float) -> dict:
         "frontiers_cut_off": getattr(getattr(mission.strategy, "search", None), "cut_off", 0),
         "frontiers_hiding_nothing": getattr(getattr(mission.strategy, "search", None),
                                             "hiding_nothing", 0),
+        # the navigator: paths planned, stops (bumper contacts and contacts the live scan saw
+        # coming, each a back-up and a replan) and goals given up (blacklisted after a failure)
+        "navigation": {"replans": mission.nav.replans, "stops": mission.nav.bumps,
+                       "goals_given_up": mission.nav.goals_given_up},
         "finish_overhead": finish_overhead(exploration_m, to_95),
         "return_home_path_m": round(mission.return_home_path_m, 3),
         "returned_home": mission.returned_home,

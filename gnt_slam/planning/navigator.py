@@ -59,7 +59,8 @@ class Navigator:
         self._best_remaining_m = np.inf
         self._since_progress_s = 0.0
         self._backup_s = 0.0  # recovery: time left to back away from a bumper contact
-        self.bumps = 0
+        self.bumps = 0  # bumper contacts and contacts the live scan saw coming (bumped)
+        self.goals_given_up = 0  # goals blacklisted after a failure (unreachable, stuck)
         self._goal_bumps = 0  # bumper contacts since the goal was set
         self._bumped_replan = False  # the next replan follows a contact, not new map
         self._anchor_xy: np.ndarray | None = None  # oscillation check: where the robot was ...
@@ -330,6 +331,7 @@ class Navigator:
         return NavCommand(0.0, 0.0, NavStatus.REACHED)
 
     def _give_up(self, status: NavStatus) -> NavCommand:
+        self.goals_given_up += 1
         self.blacklist(self.goal_xy)
         self.cancel()
         return NavCommand(0.0, 0.0, status)

@@ -93,6 +93,7 @@ def test_navigator_detects_stuck_and_blacklists(scene, planning_config, robot_co
     assert not nav.is_blacklisted(goal_xy + [1.0, 0.0])
     nav.set_goal(goal_xy + [0.2, 0.0])  # inside the blacklist radius
     assert nav.step(T, grid, DT_S).status == NavStatus.UNREACHABLE
+    assert nav.goals_given_up == 1  # a goal already blacklisted is not given up again
 
 
 def test_navigator_unreachable_goal_is_blacklisted(scene, planning_config, robot_config):
@@ -106,6 +107,7 @@ def test_navigator_unreachable_goal_is_blacklisted(scene, planning_config, robot
     nav.set_goal([12.0, 5.0])
     assert nav.step(T, grid, DT_S).status == NavStatus.UNREACHABLE
     assert nav.is_blacklisted([12.0, 5.0]) and nav.goal_xy is None
+    assert nav.goals_given_up == 1
     assert nav.step(T, grid, DT_S).status == NavStatus.IDLE
 
 
