@@ -53,7 +53,8 @@ class GridGraph:
     def __init__(self, grid: OccupancyGrid, config: PlanningConfig):
         h, w = grid.shape
         self.shape = (h, w)
-        self.cells_rc = np.argwhere(grid.traversable)  # node id -> cell
+        rows, cols = np.divmod(np.flatnonzero(grid.traversable), w)  # argwhere's order
+        self.cells_rc = np.column_stack([rows, cols])  # node id -> cell
         n = len(self.cells_rc)
         # node id of every cell of the grid padded by a one-cell border of -1 (flat)
         self._stride = w + 2
@@ -64,11 +65,13 @@ class GridGraph:
         nb = self.node_of[flat[:, None] + offsets[None, :]]  # (N, 8)
         # a missing neighbour becomes a self-loop: harmless to Dijkstra, and every row keeps
         # exactly 8 entries, so the CSR arrays are the (N, 8) table itself
-        own = np.arange(n, dtype=np.int32)[:, None]
-        nb = np.where(nb >= 0, nb, own)
+        own = np.broadcast_to(np.arange(n, dtype=np.int32)[:, None], nb.shape)
+        np.copyto(nb, own, where=nb < 0)
         factor = cost_factor(grid, config, self.cells_rc)
         step_m = grid.resolution_m * np.hypot(*_NEIGHBOURS_RC.T)
-        wt = step_m[None, :] * 0.5 * (factor[:, None] + factor[nb])
+        wt = factor[nb]  # in place: (step_m / 2) (f_i + f_j), one (N, 8) array
+        wt += factor[:, None]
+        wt *= step_m[None, :] * 0.5
         indptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
         self.csr = sparse.csr_matrix((wt.ravel(), nb.ravel(), indptr), shape=(n, n))
 
