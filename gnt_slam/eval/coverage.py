@@ -65,14 +65,17 @@ class CoverageTracker:
     def coverage(self) -> float:
         return self.n_covered / self.n_reachable if self.n_reachable else 0.0
 
-    def update(self, T_world_robot: np.ndarray) -> float:
-        """Mark the reachable cells visible from this true pose; returns the coverage."""
+    def update(self, T_world_robot: np.ndarray, ranges_m: np.ndarray | None = None) -> float:
+        """Mark the reachable cells visible from this true pose; returns the coverage.
+        ``ranges_m``: the true ranges along ``ray_angles_rad`` from that pose if already cast
+        (the simulator's, with its scan), else cast here."""
         T = np.asarray(T_world_robot, dtype=float)
         window = self._window(T)
         if window is None:
             return self.coverage
         (r0, r1), (c0, c1) = window
-        ranges = self.raycaster.cast(T[:2], self.ray_angles_rad + T[2], self.laser.max_range_m)
+        ranges = ranges_m if ranges_m is not None else self.raycaster.cast(
+            T[:2], self.ray_angles_rad + T[2], self.laser.max_range_m)
         # candidates: reachable, not yet covered cells the visibility polygon touches
         touched = self._polygon_touches(T, ranges, r0, r1, c0, c1)
         unseen = self.reachable[r0:r1, c0:c1] & ~self.covered[r0:r1, c0:c1]

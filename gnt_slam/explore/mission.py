@@ -87,6 +87,8 @@ class Mission:
         self.grid = None
         self.gap_result = None
         self._nav_status = NavStatus.IDLE
+        # the coverage's fan of true rays is cast with each scan (one call, the same ranges)
+        self.sim.eval_fan_rad = self.coverage.ray_angles_rad
         self._obs = self.sim.reset()
         self.false_closures = FalseClosureInjector(config.sim.faults.events,
                                                    self.sim.fault_rng["closures"])
@@ -156,7 +158,7 @@ class Mission:
         """Evaluation sees the true pose; the mapper gets the scan and odometry (a perfect
         odometer for the ground-truth ablation). Returns the pose estimate."""
         with self._timed("eval"):
-            self.coverage.update(obs.T_world_robot)
+            self.coverage.update(obs.T_world_robot, obs.eval_ranges_m)
         with self._timed("slam"):
             ground_truth = self.config.explore.mapping == "ground-truth"
             closures_before = self.mapper.stats.loop_closures_accepted

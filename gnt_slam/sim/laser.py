@@ -44,6 +44,11 @@ class Laser:
                                         or f.dropout_prob or f.no_return_as_inf)
         self.faults = f if active else None
         self.fault_rng = fault_rng if fault_rng is not None else np.random.default_rng(0)
+        # robot-frame bearings whose true ranges each scan casts too, for the evaluation
+        # (coverage): one ray-casting call instead of two, the same ranges (every ray is traced
+        # on its own); the last scan's are ``eval_ranges_m``
+        self.eval_fan_rad: np.ndarray | None = None
+        self.eval_ranges_m: np.ndarray | None = None
 
     def true_ranges(self, T_world_robot: np.ndarray, angles_rad: np.ndarray | None = None):
         """Noise-free ranges (capped at max range) along robot-frame bearings."""
@@ -54,7 +59,14 @@ class Laser:
 
     def scan(self, T_world_robot: np.ndarray, stamp_s: float = 0.0) -> LaserScan:
         cfg = self.config
-        true_m = self.true_ranges(np.asarray(T_world_robot, dtype=float))
+        T_world_robot = np.asarray(T_world_robot, dtype=float)
+        if self.eval_fan_rad is None:
+            true_m = self.true_ranges(T_world_robot)
+        else:
+            n = len(self.angles_rad)
+            both_m = self.true_ranges(T_world_robot,
+                                      np.concatenate([self.angles_rad, self.eval_fan_rad]))
+            true_m, self.eval_ranges_m = both_m[:n], both_m[n:]
         hit = true_m < cfg.max_range_m
         noise = self.rng.normal(0.0, cfg.range_noise_std_m, size=true_m.shape)
         ranges_m = np.where(hit, np.clip(true_m + noise, 0.0, cfg.max_range_m), cfg.max_range_m)

@@ -50,6 +50,9 @@ class SimObservation:
     T_world_robot: np.ndarray  # TRUE pose: never give to robot-side code
     collided: bool
     t_s: float
+    # TRUE ranges along the evaluation's fan (Simulator.eval_fan_rad) from T_world_robot, cast
+    # with the scan; None when not asked for, or the scan was taken elsewhere (time offset)
+    eval_ranges_m: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -69,6 +72,7 @@ class Simulator:
         self.config = config
         self.seed = seed
         self.raycaster = make_raycaster(world)  # built once: a raster's distance field
+        self.eval_fan_rad: np.ndarray | None = None  # bearings cast for the evaluation (Laser)
         self.reset()
 
     def reset(self) -> SimObservation:
@@ -77,6 +81,7 @@ class Simulator:
         faults = self.config.faults
         self.laser = Laser(self.world, self.config.laser, self.rng, self.raycaster,
                            faults.laser, self.fault_rng["beams"])
+        self.laser.eval_fan_rad = self.eval_fan_rad
         self.T_world_robot = self.world.start.copy()
         self.T_odom_robot = self.world.start.copy()
         self.t_s = 0.0
@@ -174,7 +179,9 @@ class Simulator:
             self.scans_lost += 1
             scan = LaserScan(np.full_like(scan.ranges_m, np.nan), scan.angles_rad,
                              scan.max_range_m, scan.stamp_s)
+        at_robot = self.eval_fan_rad is not None and np.array_equal(T_scan, self.T_world_robot)
         return SimObservation(
             scan=scan, T_odom_robot=self.T_odom_robot.copy(),
             T_world_robot=self.T_world_robot.copy(), collided=collided, t_s=self.t_s,
+            eval_ranges_m=self.laser.eval_ranges_m if at_robot else None,
         )

@@ -69,3 +69,30 @@ def test_same_seed_same_run_and_reset_restarts():
     np.testing.assert_array_equal(first.T_odom_robot, world.start)
     assert sim.collisions == 0 and sim.path_length_m == 0.0
     np.testing.assert_array_equal(sim.step(0.3, 0.2).T_odom_robot, runs[0][0])
+
+
+def test_the_evaluation_fan_is_cast_with_the_scan_and_gives_the_same_ranges():
+    world = world_from_dict(ROOM)
+    plain = Simulator(world, SimConfig(), seed=3)
+    fanned = Simulator(world, SimConfig(), seed=3)
+    fanned.eval_fan_rad = np.linspace(-np.pi / 2, np.pi / 2, 301)
+    obs_plain, obs_fanned = plain.reset(), fanned.reset()
+    for _ in range(15):
+        obs_plain, obs_fanned = plain.step(0.4, 0.3), fanned.step(0.4, 0.3)
+        # the scan's noise draws are untouched by the extra rays ...
+        np.testing.assert_array_equal(obs_plain.scan.ranges_m, obs_fanned.scan.ranges_m)
+        T = obs_fanned.T_world_robot
+        alone = fanned.raycaster.cast(T[:2], fanned.eval_fan_rad + T[2],
+                                      SimConfig().laser.max_range_m)
+        # ... and the fan's ranges are those of a cast of its own
+        np.testing.assert_array_equal(obs_fanned.eval_ranges_m, alone)
+    assert obs_plain.eval_ranges_m is None
+
+
+def test_the_evaluation_fan_is_not_offered_for_a_scan_taken_elsewhere():
+    config = SimConfig()
+    config.faults.laser.time_offset_s = 0.05  # the scan is taken before the robot's pose
+    sim = Simulator(world_from_dict(ROOM), config, seed=3)
+    sim.eval_fan_rad = np.linspace(-np.pi / 2, np.pi / 2, 31)
+    sim.reset()
+    assert sim.step(0.4, 0.0).eval_ranges_m is None
