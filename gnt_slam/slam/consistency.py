@@ -18,13 +18,20 @@ The test assumes the two closures' errors independent (S adds their covariances)
 must come from other data (|j1 - j2| >= ``consistency_min_separation``). Two closures computed
 from nearly the same points agree whether they are right or wrong (an aliased room matched
 twice): not two witnesses. That is harmless for a closure that moves the estimate little, but a
-large correction (more than ``window_base_m``: the drifted estimate put the robot far from where
-the match says) is accepted only with a partner from independent data, whose query map, placed by
-the local chain, shares at most ``consistency_max_shared`` of its points with this one's (a
-robot that left a room and came back into it matches the same scene twice). Extraordinary
-corrections need independent witnesses, as RRR accepts a cluster of closures only when it
-agrees with other clusters (Latif, Cadena and Neira, "Robust loop closing over time for pose
-graph SLAM", IJRR 2013).
+large correction (the drifted estimate put the robot farther from where the match says than the
+chain between the two keyframes can have drifted) is accepted only with a partner from
+independent data, whose query map, placed by the local chain, shares at most
+``consistency_max_shared`` of its points with this one's (a robot that left a room and came back
+into it matches the same scene twice). Large means beyond the drift the chain explains -- the
+chain's share of the drift window, two odometry sigmas per metre of chain (``loop_closure``) --
+and beyond the ICP basin (``correspondence_m``: a correction within it is the same place, an
+alias lies at least a structure's period away); and always beyond ``window_base_m``. (With the
+base alone, on the built-in maze, seed 2, two closures from the same corridor view, 18.8 m of
+chain after the start, moved the estimate by 1.97 m where the chain explains 1.51 m: the maze's
+2 m period, accepted as two witnesses; the trajectory's error went from 0.22 to 2.1 m.)
+Extraordinary corrections need independent witnesses, as RRR accepts a cluster of closures only
+when it agrees with other clusters (Latif, Cadena and Neira, "Robust loop closing over time for
+pose graph SLAM", IJRR 2013).
 """
 
 from __future__ import annotations
@@ -52,6 +59,7 @@ class Closure:
     score: float
     query_xy: np.ndarray | None = None  # the query local map (frame of j), for independence
     correction_m: float = 0.0  # how far the match moves j from its estimate relative to i
+    explained_m: float = np.inf  # how far the chain i .. j can have drifted (the window's share)
 
     @cached_property
     def query_tree(self) -> cKDTree:
@@ -112,7 +120,9 @@ class ConsistencyFilter:
         cfg = self.config
         if abs(a.j - b.j) < cfg.consistency_min_separation:
             return False
-        large = max(a.correction_m, b.correction_m) > cfg.window_base_m
+        large = any(c.correction_m > min(cfg.window_base_m,
+                                         max(cfg.correspondence_m, c.explained_m))
+                    for c in (a, b))
         if not large or a.query_xy is None or b.query_xy is None:
             return True
         shared = overlap_fraction(b.query_xy, a.query_xy, between(poses_map[a.j], poses_map[b.j]),

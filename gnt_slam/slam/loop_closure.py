@@ -281,6 +281,7 @@ class LoopCloser:
                 continue
             closure = Closure(i, j, check.result.T_target_source, check.result.covariance,
                               check.score, query_xy=points_j_xy,
-                              correction_m=float(np.hypot(*check.correction[:2])))
+                              correction_m=float(np.hypot(*check.correction[:2])),
+                              explained_m=radius_m - self.config.window_base_m)
             accepted += self.consistency.offer(closure, poses_map, travel_m)
         return accepted

@@ -143,3 +143,20 @@ def test_a_large_correction_needs_a_partner_from_independent_data():
         filt.offer(dataclasses.replace(a, query_xy=query_a, **extra), poses, travel)
         assert len(filt.offer(dataclasses.replace(b, query_xy=query_b, **extra),
                               poses, travel)) == accepted
+
+
+@pytest.mark.parametrize("explained_m, accepted", [(0.8, 0), (2.5, 2)])
+def test_a_correction_beyond_the_chains_drift_needs_an_independent_partner(explained_m,
+                                                                            accepted):
+    """Under the base window but beyond the drift the chain explains (a 2 m alias in a maze
+    after a short chain), two closures matched on the same points are one witness; when the
+    chain explains the correction, the same pair is accepted."""
+    poses, travel, a, b = _closures((0.0, 0.0, 0.0))
+    query_a = np.random.default_rng(0).uniform(-3, 3, (200, 2))
+    query_b = query_a - (poses[b.j, :2] - poses[a.j, :2])  # the same scene, seen from j_b
+    extra = {"correction_m": 2.0, "explained_m": explained_m}
+    assert extra["correction_m"] < CFG.window_base_m
+    filt = ConsistencyFilter(CFG)
+    filt.offer(dataclasses.replace(a, query_xy=query_a, **extra), poses, travel)
+    assert len(filt.offer(dataclasses.replace(b, query_xy=query_b, **extra),
+                          poses, travel)) == accepted
