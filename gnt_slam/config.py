@@ -191,9 +191,10 @@ class LoopClosureConfig(_Section):
     consistency_probability: float = Field(0.99, gt=0.0, lt=1.0)  # chi2 gate (3 dof)
     consistency_max_gap: int = Field(60, ge=1)  # closures compared if j's differ this little
     consistency_min_separation: int = Field(1, ge=1)  # ... and this much (other data)
-    # a closure that corrects the estimate by more than window_base_m needs a partner from
-    # independent data: query maps sharing at most this fraction of points (overlap_fraction
-    # at overlap_radius_m); a robot back where it was sees the same walls, not new evidence
+    # a closure that corrects the estimate by more than its chain's drift explains (and than
+    # correspondence_m; always beyond window_base_m) needs a partner from independent data:
+    # query maps sharing at most this fraction of points (overlap_fraction at
+    # overlap_radius_m); a robot back where it was sees the same walls, not new evidence
     consistency_max_shared: float = Field(0.5, ge=0.0, le=1.0)
     chain_sigma_xy_m2_per_m: float = Field(0.0004, gt=0.0)  # local chain var growth [m^2/m]
     chain_sigma_theta_rad2_per_m: float = Field(0.0001, gt=0.0)  # [rad^2/m]
