@@ -52,11 +52,12 @@ def raycast(
     e = segments[:, 2:] - segments[:, :2]  # (M, 2)
     a_cross_e = a[:, 0] * e[:, 1] - a[:, 1] * e[:, 0]  # (M,)
     bearings = angles_world_rad.ravel()
+    dx, dy = np.cos(bearings), np.sin(bearings)
     beam, seg = _candidate_pairs(bearings, a, a + e)
     flat = ranges.reshape(-1)
     for k in range(0, len(beam), _CHUNK):
         b, m = beam[k:k + _CHUNK], seg[k:k + _CHUNK]
-        cx, cy = np.cos(bearings[b]), np.sin(bearings[b])
+        cx, cy = dx[b], dy[b]
         denom = cx * e[m, 1] - cy * e[m, 0]  # d x e
         a_cross_d = a[m, 0] * cy - a[m, 1] * cx  # (a - p) x d
         with np.errstate(divide="ignore", invalid="ignore"):
