@@ -64,8 +64,8 @@ def raycast(
             t = a_cross_e[m] / denom
             u = a_cross_d / denom
         hit = (np.abs(denom) > _PARALLEL_EPS) & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
-        np.minimum.at(flat, b[hit], t[hit])
-    return np.minimum(ranges, max_range_m)
+        np.minimum.at(flat, b[hit], t[hit])  # ranges start at max range: they stay <= it
+    return ranges
 
 
 def _candidate_pairs(angles_rad: np.ndarray, start_xy: np.ndarray, end_xy: np.ndarray
